@@ -1,0 +1,492 @@
+"""`FlightLog`: measured flight data on one time base, in SI units, with validity masks.
+
+A flight log is host-side data (plain NumPy float64 arrays), read once from a file and then
+handed to identification (`jaxaero.identify`), which converts what it needs with
+``jnp.asarray``. Readers for CSV, Parquet, JSBSim CSV output and PX4 ULog files are the
+``FlightLog.from_*`` class methods (`jaxaero/io/_readers.py`, `jaxaero/io/_ulog.py`).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Mapping, Sequence
+from types import MappingProxyType
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from ._units import SIGNAL_KINDS
+
+INPUTS: tuple[str, ...] = ("elevator", "aileron", "rudder", "throttle")
+"""Input (control) signals: elevator, aileron, rudder deflections (rad), throttle (0–1)."""
+
+MEASUREMENTS: tuple[str, ...] = (
+    "airspeed",
+    "alpha",
+    "beta",
+    "p",
+    "q",
+    "r",
+    "roll",
+    "pitch",
+    "yaw",
+    "north",
+    "east",
+    "down",
+    "ax",
+    "ay",
+    "az",
+    "v_north",
+    "v_east",
+    "v_down",
+    "altitude",
+    "quat_w",
+    "quat_x",
+    "quat_y",
+    "quat_z",
+)
+"""Measured signals (SI). ``ax, ay, az`` are body-axis specific force (what an accelerometer
+reads, m/s²); ``quat_*`` is the body attitude ``q_OB`` (scalar first, NED → body as in
+DESIGN.md §2: ``dcm_from_quat(q)`` maps body components to NED components)."""
+
+SIGNALS: tuple[str, ...] = INPUTS + MEASUREMENTS
+"""Every allowed signal name, in canonical order."""
+
+_QUAT = ("quat_w", "quat_x", "quat_y", "quat_z")
+_WRAPPED = ("roll", "yaw")  # angles on (-π, π]: interpolated along the shorter arc
+_NAN_POLICIES = ("mask", "reject")
+
+
+class EulerAngles(NamedTuple):
+    """Roll, pitch, yaw (z-y-x Euler angles of ``q_OB``, rad) and where they are valid."""
+
+    roll: np.ndarray
+    pitch: np.ndarray
+    yaw: np.ndarray
+    mask: np.ndarray
+
+
+def _readonly(x: np.ndarray) -> np.ndarray:
+    x.setflags(write=False)
+    return x
+
+
+def _check_name(name: str) -> None:
+    if name not in SIGNAL_KINDS:
+        raise ValueError(
+            f"Unknown signal name {name!r}. Allowed signal names are: inputs "
+            f"{', '.join(INPUTS)}; measurements {', '.join(MEASUREMENTS)} (all in SI)."
+        )
+
+
+def _span(t: np.ndarray) -> str:
+    return f"{float(t[0])!r}..{float(t[-1])!r}"
+
+
+def _runs(flags: np.ndarray) -> list[tuple[int, int]]:
+    """Index ranges ``[i0, i1)`` of the runs of True in a bool array."""
+    padded = np.concatenate([[False], flags, [False]])
+    edges = np.flatnonzero(np.diff(padded.astype(np.int8)))
+    return list(zip(edges[0::2].tolist(), edges[1::2].tolist(), strict=True))
+
+
+class FlightLog:
+    """Measured flight data: a strictly increasing time base and named signals, all in SI.
+
+    **Arguments:**
+
+    - `time`: 1-D array of sample times, s, finite and strictly increasing, at least two.
+    - `signals`: dict signal name → 1-D array of ``len(time)`` values, in SI units (m, m/s,
+      rad, rad/s, m/s², fraction). Names: inputs `INPUTS` (``elevator, aileron, rudder``
+      in rad, ``throttle`` 0–1) and measurements `MEASUREMENTS` (``airspeed, alpha, beta,
+      p, q, r, roll, pitch, yaw, north, east, down, ax, ay, az, v_north, v_east, v_down,
+      altitude, quat_w, quat_x, quat_y, quat_z``).
+    - `name`: a label (a file reader uses the file name).
+    - `metadata`: free-form dict kept with the log (e.g. the source file, its units).
+    - `nan_policy`: what to do with non-finite values (NaN, ±inf): ``"mask"`` (default)
+      keeps them out of the data — ``log.mask[name]`` is False there and the value is set
+      to 0, never interpolated; ``"reject"`` raises a `ValueError` naming the signal and
+      the time span of its first gap.
+
+    The arrays are float64 copies and read-only; every method returns a new `FlightLog`.
+    """
+
+    __slots__ = ("_time", "_signals", "_mask", "name", "metadata")
+
+    def __init__(
+        self,
+        time: Any,
+        signals: Mapping[str, Any],
+        *,
+        name: str = "",
+        metadata: Mapping[str, Any] | None = None,
+        nan_policy: str = "mask",
+    ):
+        if nan_policy not in _NAN_POLICIES:
+            raise ValueError(f"nan_policy must be 'mask' or 'reject', got {nan_policy!r}.")
+        t = np.array(time, dtype=np.float64)
+        if t.ndim != 1 or t.size < 2:
+            raise ValueError(
+                f"time must be a 1-D array of at least two sample times (s), got shape {t.shape}."
+            )
+        if not np.all(np.isfinite(t)):
+            i = int(np.flatnonzero(~np.isfinite(t))[0])
+            raise ValueError(f"time[{i}] is {t[i]}: every time stamp must be finite.")
+        dt = np.diff(t)
+        if np.any(dt <= 0):
+            i = int(np.flatnonzero(dt <= 0)[0]) + 1
+            what = "duplicates" if dt[i - 1] == 0 else "is earlier than"
+            raise ValueError(
+                f"time must be strictly increasing: time[{i}] = {float(t[i])!r} s {what} "
+                f"time[{i - 1}] = {float(t[i - 1])!r} s. Sort the log and drop repeated stamps "
+                "(e.g. pandas drop_duplicates on the time column) before building a FlightLog."
+            )
+        if not isinstance(signals, Mapping):
+            raise ValueError("signals must be a dict mapping signal names to 1-D arrays.")
+        for key in signals:
+            _check_name(key)
+        values: dict[str, np.ndarray] = {}
+        masks: dict[str, np.ndarray] = {}
+        for key in SIGNALS:  # canonical order
+            if key not in signals:
+                continue
+            x = np.array(signals[key], dtype=np.float64)
+            if x.shape != t.shape:
+                raise ValueError(
+                    f"Signal {key!r} has shape {x.shape}; every signal must be 1-D with "
+                    f"len(time) = {t.size} samples."
+                )
+            valid = np.isfinite(x)
+            if not valid.all():
+                if nan_policy == "reject":
+                    i0, i1 = _runs(~valid)[0]
+                    raise ValueError(
+                        f"Signal {key!r} has non-finite values (NaN/inf) from "
+                        f"t = {float(t[i0])!r} s to t = {float(t[i1 - 1])!r} s "
+                        f"(samples {i0}..{i1 - 1}; "
+                        f"{int((~valid).sum())} bad samples in all). Clean the data, or pass "
+                        "nan_policy='mask' to keep the gaps out of the data with a mask."
+                    )
+                x[~valid] = 0.0
+            values[key] = _readonly(x)
+            masks[key] = _readonly(valid)
+        self._time = _readonly(t)
+        self._signals = MappingProxyType(values)
+        self._mask = MappingProxyType(masks)
+        self.name = str(name)
+        self.metadata = dict(metadata) if metadata is not None else {}
+
+    # --- access -------------------------------------------------------------------------
+
+    @property
+    def time(self) -> np.ndarray:
+        """Sample times, s, shape ``(n,)``."""
+        return self._time
+
+    @property
+    def signals(self) -> Mapping[str, np.ndarray]:
+        """Read-only dict signal name → values (SI, 0 where masked), in canonical order."""
+        return self._signals
+
+    @property
+    def mask(self) -> Mapping[str, np.ndarray]:
+        """Read-only dict signal name → bool array, True where the sample is valid."""
+        return self._mask
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        """The values of a signal (SI; 0 at masked samples, see `mask`)."""
+        if name not in self._signals:
+            _check_name(name)
+            raise KeyError(
+                f"Signal {name!r} is not in this log; it has {', '.join(self._signals)}."
+            )
+        return self._signals[name]
+
+    def __contains__(self, name: object) -> bool:
+        return name in self._signals
+
+    def has(self, name: str) -> bool:
+        """Whether signal `name` is in the log (an unknown name is a `ValueError`)."""
+        _check_name(name)
+        return name in self._signals
+
+    @property
+    def inputs(self) -> tuple[str, ...]:
+        """The input signals present, in the order of `INPUTS`."""
+        return tuple(k for k in INPUTS if k in self._signals)
+
+    @property
+    def measurements(self) -> tuple[str, ...]:
+        """The measured (non-input) signals present, in the order of `MEASUREMENTS`."""
+        return tuple(k for k in MEASUREMENTS if k in self._signals)
+
+    def __len__(self) -> int:
+        return self._time.size
+
+    @property
+    def duration(self) -> float:
+        """Last minus first sample time, s."""
+        return float(self._time[-1] - self._time[0])
+
+    @property
+    def sample_rate(self) -> float:
+        """Median sample rate, Hz (1 / median sample interval)."""
+        return float(1.0 / np.median(np.diff(self._time)))
+
+    @property
+    def euler(self) -> EulerAngles:
+        """Roll, pitch, yaw (rad): the logged angles, or from the quaternion if only it is present.
+
+        From the quaternion ``q_OB`` (``quat_w..quat_z``) with
+        `jaxaero._frames.euler_from_quat` (z-y-x: ``q = q_z(yaw) ⊗ q_y(pitch) ⊗ q_x(roll)``),
+        computed in float64. ``mask`` is True where all the angles used are valid.
+        """
+        if all(k in self._signals for k in ("roll", "pitch", "yaw")):
+            m = self._mask["roll"] & self._mask["pitch"] & self._mask["yaw"]
+            return EulerAngles(self["roll"], self["pitch"], self["yaw"], m)
+        if not all(k in self._signals for k in _QUAT):
+            raise ValueError(
+                "log.euler needs roll, pitch and yaw, or the quaternion quat_w, quat_x, "
+                f"quat_y, quat_z; this log has {', '.join(self._signals) or 'no signals'}."
+            )
+        import jax
+
+        from .._frames import euler_from_quat
+
+        q = np.stack([self._signals[k] for k in _QUAT], axis=-1)
+        m = np.logical_and.reduce([self._mask[k] for k in _QUAT])
+        q[~m] = (1.0, 0.0, 0.0, 0.0)  # placeholder at invalid samples; masked out below
+        # Host-side data in float64 whatever the caller's JAX default: a scoped x64 context,
+        # not a global configuration change.
+        with jax.enable_x64(True):
+            ypr = np.array(jax.vmap(euler_from_quat)(jax.numpy.asarray(q)), dtype=np.float64)
+        ypr[~m] = 0.0
+        return EulerAngles(ypr[:, 2], ypr[:, 1], ypr[:, 0], m)
+
+    def __repr__(self) -> str:
+        masked = {k: int((~m).sum()) for k, m in self._mask.items() if not m.all()}
+        parts = [
+            f"{len(self)} samples",
+            f"t = {self._time[0]:.6g}..{self._time[-1]:.6g} s",
+            f"{self.sample_rate:.6g} Hz",
+            f"inputs={self.inputs}",
+            f"measurements={self.measurements}",
+        ]
+        if masked:
+            parts.append("masked=" + ", ".join(f"{k}: {n}" for k, n in masked.items()))
+        name = f"{self.name!r}, " if self.name else ""
+        return f"FlightLog({name}{', '.join(parts)})"
+
+    # --- new logs from this one -----------------------------------------------------------
+
+    def _with_nan(self) -> dict[str, np.ndarray]:
+        """Signals with NaN at masked samples (to rebuild a log with the same masks)."""
+        return {k: np.where(self._mask[k], v, np.nan) for k, v in self._signals.items()}
+
+    def _take(self, index: Any, name: str | None = None) -> FlightLog:
+        signals = {k: v[index] for k, v in self._with_nan().items()}
+        return FlightLog(
+            self._time[index],
+            signals,
+            name=self.name if name is None else name,
+            metadata=self.metadata,
+            nan_policy="mask",
+        )
+
+    def slice(self, t0: float, t1: float) -> FlightLog:
+        """The samples with ``t0 ≤ time ≤ t1`` (s), as a new `FlightLog` (at least two)."""
+        index = np.flatnonzero((self._time >= t0) & (self._time <= t1))
+        if index.size < 2:
+            raise ValueError(
+                f"slice({t0!r}, {t1!r}) holds {index.size} sample(s) of a log that covers "
+                f"t = {_span(self._time)} s; a FlightLog needs at least two."
+            )
+        return self._take(slice(index[0], index[-1] + 1))
+
+    def resample(
+        self,
+        rate: float | None = None,
+        times: Any = None,
+        *,
+        max_gap: float | None = None,
+    ) -> FlightLog:
+        """The log at new sample times, by linear interpolation that never bridges a gap.
+
+        Give either `rate` (Hz: times ``t_0 + k / rate`` up to the last sample) or `times`
+        (s, strictly increasing, inside ``[time[0], time[-1]]``; outside is an error).
+
+        A new sample at time ``t`` with ``time[i] ≤ t ≤ time[i+1]`` interpolates linearly
+        between the original samples ``i`` and ``i+1``, and is valid only if both are
+        (a sample exactly at an original time takes that sample and its mask). So a masked
+        sample masks every new sample within one interval of it: NaN gaps are never
+        interpolated across. With `max_gap` (s), new samples in an original interval
+        longer than that (missing rows) are masked too. ``roll`` and ``yaw`` interpolate
+        along the shorter arc and are wrapped to (−π, π]; a complete quaternion
+        ``quat_*`` is interpolated component-wise on the same hemisphere and normalised.
+
+        **Returns:** a new `FlightLog` with the same signals and metadata.
+        """
+        t = self._time
+        if (rate is None) == (times is None):
+            raise ValueError("resample needs exactly one of rate (Hz) or times (s).")
+        if rate is not None:
+            if not (rate > 0 and math.isfinite(rate)):
+                raise ValueError(f"rate must be a positive number of Hz, got {rate!r}.")
+            n = int(math.floor((t[-1] - t[0]) * rate * (1 + 1e-12))) + 1
+            new = t[0] + np.arange(n) / rate
+            new = new[new <= t[-1]]
+        else:
+            new = np.array(times, dtype=np.float64).reshape(-1)
+            outside = (new < t[0]) | (new > t[-1]) | ~np.isfinite(new)
+            if outside.any():
+                i = int(np.flatnonzero(outside)[0])
+                raise ValueError(
+                    f"times[{i}] = {float(new[i])!r} s is outside the log (t = {_span(t)} s);"
+                    " resample does not extrapolate, slice the requested times to that range."
+                )
+        if new.size < 2 or np.any(np.diff(new) <= 0):
+            raise ValueError("resample needs at least two strictly increasing new times.")
+        # Bracketing interval [i, i+1] of each new time; exact hits take sample i alone.
+        i = np.clip(np.searchsorted(t, new, side="right") - 1, 0, t.size - 2)
+        frac = (new - t[i]) / (t[i + 1] - t[i])
+        exact_left = new == t[i]
+        exact_right = new == t[i + 1]
+        frac = np.where(exact_left, 0.0, np.where(exact_right, 1.0, frac))
+        bridged = np.ones(new.shape, dtype=bool)
+        if max_gap is not None:
+            bridged = (t[i + 1] - t[i] <= max_gap) | exact_left | exact_right
+
+        def valid_of(m: np.ndarray) -> np.ndarray:
+            both = m[i] & m[i + 1] & bridged
+            return np.where(exact_left, m[i], np.where(exact_right, m[i + 1], both))
+
+        def lerp(x: np.ndarray, wrap: bool = False) -> np.ndarray:
+            x0, x1 = x[i], x[i + 1]
+            d = x1 - x0
+            if wrap:
+                d = np.mod(d + np.pi, 2 * np.pi) - np.pi
+            y = np.where(exact_left, x0, np.where(exact_right, x1, x0 + frac * d))
+            if wrap:
+                y = np.where(y > np.pi, y - 2 * np.pi, np.where(y <= -np.pi, y + 2 * np.pi, y))
+            return y
+
+        out: dict[str, np.ndarray] = {}
+        for k, x in self._signals.items():
+            out[k] = np.where(valid_of(self._mask[k]), lerp(x, k in _WRAPPED), np.nan)
+        if all(k in self._signals for k in _QUAT):
+            q = np.stack([self._signals[k] for k in _QUAT], axis=-1)
+            m = valid_of(np.logical_and.reduce([self._mask[k] for k in _QUAT]))
+            q0, q1 = q[i], q[i + 1]
+            q1 = np.where(np.sum(q0 * q1, axis=-1, keepdims=True) < 0, -q1, q1)
+            qi = q0 + frac[:, None] * (q1 - q0)
+            norm = np.linalg.norm(qi, axis=-1, keepdims=True)
+            qi = np.where(norm > 0, qi / np.where(norm > 0, norm, 1.0), np.nan)
+            for j, k in enumerate(_QUAT):
+                out[k] = np.where(m, qi[:, j], np.nan)
+        return FlightLog(new, out, name=self.name, metadata=self.metadata, nan_policy="mask")
+
+    def split(self, boundaries: Iterable[float]) -> list[FlightLog]:
+        """Cut the log at the given times (s) into consecutive pieces.
+
+        Boundaries ``b_1 < … < b_k`` strictly inside the log give ``k + 1`` pieces
+        ``[t_0, b_1), [b_1, b_2), …, [b_k, t_end]``: each sample goes to exactly one piece,
+        and each piece must hold at least two samples.
+        """
+        b = np.array(list(boundaries), dtype=np.float64)
+        t = self._time
+        if b.size and (np.any(np.diff(b) <= 0) or b[0] <= t[0] or b[-1] >= t[-1]):
+            raise ValueError(
+                f"split boundaries must increase strictly and lie inside the log "
+                f"(t = {_span(t)} s), got {b.tolist()}."
+            )
+        edges = np.concatenate([[0], np.searchsorted(t, b, side="left"), [t.size]])
+        pieces = []
+        for j, (a, z) in enumerate(zip(edges[:-1], edges[1:], strict=True)):
+            if z - a < 2:
+                raise ValueError(
+                    f"split piece {j} (from t = {float(t[min(a, t.size - 1)])!r} s) holds {z - a} "
+                    "sample(s); every piece needs at least two: move or drop that boundary."
+                )
+            pieces.append(self._take(slice(a, z), name=f"{self.name}[{j}]"))
+        return pieces
+
+    def maneuvers(
+        self,
+        threshold: float | Mapping[str, float] | None = None,
+        *,
+        inputs: Sequence[str] | None = None,
+        margin: float = 1.0,
+        merge_gap: float = 1.0,
+        min_duration: float = 0.0,
+    ) -> list[FlightLog]:
+        """Find the manoeuvres in the log from its inputs, and return each as a `FlightLog`.
+
+        The rule, for each input ``u`` among `inputs` (default: all inputs present):
+
+        1. its trim value is the median of its valid samples (so the log must be mostly
+           quiet, more than half of it at trim);
+        2. a sample is *active* where ``|u − median| > threshold`` for any of the inputs
+           (default threshold: 1° = 0.01745 rad for surfaces, 0.05 for throttle; a float
+           applies to all, a dict per input);
+        3. active runs closer than `merge_gap` s are merged (a doublet's zero crossing is
+           one manoeuvre), runs whose active span is shorter than `min_duration` s dropped;
+        4. each is widened by `margin` s before and after (clipped to the log) to include
+           the trimmed lead-in and the free response; pieces that then overlap are merged.
+
+        **Returns:** the manoeuvres in time order (empty if the inputs never leave trim).
+        """
+        names = tuple(inputs) if inputs is not None else self.inputs
+        for k in names:
+            if k not in INPUTS:
+                raise ValueError(f"maneuvers uses inputs ({', '.join(INPUTS)}); got {k!r}.")
+            if k not in self._signals:
+                raise ValueError(
+                    f"Input {k!r} is not in this log; it has inputs {self.inputs or 'none'}."
+                )
+        if not names:
+            raise ValueError("maneuvers needs at least one input signal in the log.")
+        t = self._time
+        active = np.zeros(t.shape, dtype=bool)
+        for k in names:
+            m = self._mask[k]
+            if not m.any():
+                continue
+            if isinstance(threshold, Mapping):
+                thr = float(threshold[k])
+            elif threshold is not None:
+                thr = float(threshold)
+            else:
+                thr = 0.05 if k == "throttle" else math.radians(1.0)
+            x = self._signals[k]
+            active |= m & (np.abs(x - np.median(x[m])) > thr)
+        spans = [(t[a], t[z - 1]) for a, z in _runs(active)]
+        merged: list[list[float]] = []
+        for s0, s1 in spans:
+            if merged and s0 - merged[-1][1] < merge_gap:
+                merged[-1][1] = s1
+            else:
+                merged.append([s0, s1])
+        merged = [s for s in merged if s[1] - s[0] >= min_duration]
+        widened: list[list[float]] = []
+        for s0, s1 in merged:
+            a, z = max(s0 - margin, t[0]), min(s1 + margin, t[-1])
+            if widened and a <= widened[-1][1]:
+                widened[-1][1] = z
+            else:
+                widened.append([a, z])
+        out = []
+        for j, (a, z) in enumerate(widened):
+            index = np.flatnonzero((t >= a) & (t <= z))
+            if index.size >= 2:
+                out.append(self._take(slice(index[0], index[-1] + 1), f"{self.name}[m{j}]"))
+        return out
+
+    def to_dataframe(self):
+        """A `pandas.DataFrame` with a ``time`` column (s) and one column per signal (SI).
+
+        Masked samples are NaN, so ``FlightLog.from_dataframe(log.to_dataframe())`` (or a
+        CSV/Parquet round trip) gives back the same log.
+        """
+        import pandas as pd
+
+        return pd.DataFrame({"time": self._time, **self._with_nan()})
