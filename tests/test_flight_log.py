@@ -12,7 +12,7 @@ import math
 import numpy as np
 import pytest
 
-from jaxaero.io import INPUTS, MEASUREMENTS, FlightLog
+from jaxaero.io import INPUTS, MEASUREMENTS, FlightLog, si_factor
 
 # Rounding: values are float64 built from a few operations, so agreement to a few ulp of
 # the largest magnitude involved is expected; 1e-12 relative leaves a margin of ~100 ulp.
@@ -202,3 +202,131 @@ def test_maneuvers_two_doublets():
     assert len(log.maneuvers(margin=10.0)) == 1
     # A threshold above the doublet amplitudes finds nothing.
     assert log.maneuvers(threshold=math.radians(5.0)) == []
+
+
+# --- units and table readers ----------------------------------------------------------------
+
+
+def test_unit_conversion_known_values():
+    # Definitions: 1 ft = 0.3048 m and 1 kt = 1852 m / 3600 s exactly; g = 9.80665 m/s².
+    assert si_factor("airspeed", "kts") == pytest.approx(0.514444, abs=5e-7)
+    assert si_factor("airspeed", "knots") == si_factor("airspeed", "kt") == 1852.0 / 3600.0
+    assert si_factor("altitude", "ft") == 0.3048
+    assert si_factor("v_north", "ft/s") == 0.3048
+    assert si_factor("airspeed", "km/h") == pytest.approx(1.0 / 3.6, rel=1e-15)
+    assert si_factor("alpha", "deg") == pytest.approx(math.pi / 180.0, rel=1e-15)
+    assert si_factor("q", "deg/s") == pytest.approx(math.pi / 180.0, rel=1e-15)
+    assert si_factor("az", "g") == 9.80665
+    assert si_factor("ax", "ft/s^2") == 0.3048
+    assert si_factor("throttle", "%") == si_factor("throttle", "percent") == 0.01
+    assert si_factor("time", "ms") == 1e-3 and si_factor("time", "us") == 1e-6
+    assert si_factor("alpha", None) == si_factor("alpha", "rad") == 1.0
+    with pytest.raises(ValueError, match=r"'ft' for signal 'alpha'.*angle.*'rad', 'deg'"):
+        si_factor("alpha", "ft")
+    with pytest.raises(ValueError, match=r"'furlongs'.*unknown unit.*'m', 'ft'"):
+        si_factor("altitude", "furlongs")
+
+
+def _table():
+    """A synthetic log in non-SI units, with the SI values it must come back as."""
+    t_ms = np.arange(0, 2000, 10.0)
+    t = t_ms * 1e-3
+    si = {
+        "airspeed": 40.0 + 0.5 * np.sin(t),
+        "alpha": 0.05 + 0.01 * t,
+        "q": 0.02 * np.cos(3 * t),
+        "altitude": 1000.0 + 3.0 * t,
+        "az": -9.80665 * (1.0 + 0.1 * t),
+        "throttle": 0.6 + 0 * t,
+        "elevator": -0.03 + 0 * t,
+    }
+    stored = {
+        "t_ms": t_ms,
+        "TAS_kt": si["airspeed"] / (1852.0 / 3600.0),
+        "AoA_deg": np.degrees(si["alpha"]),
+        "pitch_rate_dps": np.degrees(si["q"]),
+        "alt_ft": si["altitude"] / 0.3048,
+        "acc_z_g": si["az"] / 9.80665,
+        "thr_pct": 100 * si["throttle"],
+        "elevator": si["elevator"],  # SI, identity column name
+    }
+    columns = {
+        "time": "t_ms",
+        "airspeed": "TAS_kt",
+        "alpha": "AoA_deg",
+        "q": "pitch_rate_dps",
+        "altitude": "alt_ft",
+        "az": "acc_z_g",
+        "throttle": "thr_pct",
+        "elevator": "elevator",
+    }
+    units = {
+        "time": "ms",
+        "airspeed": "kts",
+        "alpha": "deg",
+        "q": "deg/s",
+        "altitude": "ft",
+        "az": "g",
+        "throttle": "%",
+    }
+    return t, si, stored, columns, units
+
+
+@pytest.mark.parametrize("fmt", ["csv", "parquet"])
+def test_csv_parquet_round_trip(tmp_path, fmt):
+    import pandas as pd
+
+    t, si, stored, columns, units = _table()
+    stored["TAS_kt"][17] = np.nan  # an empty cell
+    df = pd.DataFrame(stored)
+    path = tmp_path / f"flight.{fmt}"
+    if fmt == "csv":
+        df.to_csv(path, index=False, float_format="%.17g")
+        log = FlightLog.from_csv(path, columns=columns, units=units)
+    else:
+        pytest.importorskip("pyarrow")
+        df.to_parquet(path, index=False)
+        log = FlightLog.from_parquet(path, columns=columns, units=units)
+    assert log.name == "flight" and log.metadata["units"]["airspeed"] == "kts"
+    # %.17g (and Parquet's binary doubles) round-trip exactly; one multiply and one divide
+    # by the factor cost at most a few ulp.
+    np.testing.assert_allclose(log.time, t, rtol=RTOL, atol=1e-15)
+    for k, v in si.items():
+        valid = log.mask[k]
+        np.testing.assert_allclose(log[k][valid], v[valid], rtol=RTOL, err_msg=k)
+    assert np.flatnonzero(~log.mask["airspeed"]).tolist() == [17]
+    # SI log -> DataFrame -> CSV with identity columns -> the same log.
+    back_path = tmp_path / f"si.{fmt}"
+    if fmt == "csv":
+        log.to_dataframe().to_csv(back_path, index=False, float_format="%.17g")
+        back = FlightLog.from_csv(back_path)
+    else:
+        log.to_dataframe().to_parquet(back_path, index=False)
+        back = FlightLog.from_parquet(back_path)
+    assert back.signals.keys() == log.signals.keys()
+    for k in log.signals:
+        np.testing.assert_array_equal(back[k], log[k])
+        np.testing.assert_array_equal(back.mask[k], log.mask[k])
+
+
+def test_reader_errors(tmp_path):
+    import pandas as pd
+
+    t, si, stored, columns, units = _table()
+    path = tmp_path / "f.csv"
+    pd.DataFrame(stored).to_csv(path, index=False)
+    with pytest.raises(ValueError, match=r"'AoA' for signal 'alpha' is not in.*AoA_deg"):
+        FlightLog.from_csv(path, columns={**columns, "alpha": "AoA"}, units=units)
+    with pytest.raises(ValueError, match=r"'ft' for signal 'alpha'.*'rad', 'deg'"):
+        FlightLog.from_csv(path, columns=columns, units={**units, "alpha": "ft"})
+    with pytest.raises(ValueError, match=r"unknown signal name 'AoA'"):
+        FlightLog.from_csv(path, columns={"time": "t_ms", "AoA": "AoA_deg"})
+    with pytest.raises(ValueError, match=r"Column 'time' for signal 'time'"):
+        FlightLog.from_csv(path)  # no column called time
+    # Stamps in a file are checked like any others.
+    bad = dict(stored)
+    bad["t_ms"] = bad["t_ms"].copy()
+    bad["t_ms"][5] = bad["t_ms"][4]
+    pd.DataFrame(bad).to_csv(path, index=False)
+    with pytest.raises(ValueError, match=r"time\[5\] = 0.04 s duplicates time\[4\]"):
+        FlightLog.from_csv(path, columns=columns, units=units)

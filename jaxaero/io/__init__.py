@@ -5,4 +5,5 @@ from ._flight_log import MEASUREMENTS as MEASUREMENTS
 from ._flight_log import SIGNALS as SIGNALS
 from ._flight_log import EulerAngles as EulerAngles
 from ._flight_log import FlightLog as FlightLog
+from ._ulog import read_ulog as read_ulog
 from ._units import si_factor as si_factor

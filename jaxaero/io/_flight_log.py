@@ -176,6 +176,129 @@ class FlightLog:
         self.name = str(name)
         self.metadata = dict(metadata) if metadata is not None else {}
 
+    # --- readers ------------------------------------------------------------------------
+
+    @classmethod
+    def from_dataframe(
+        cls,
+        df: Any,
+        columns: Mapping[str, str] | None = None,
+        units: Mapping[str, str] | None = None,
+        **kwargs: Any,
+    ) -> FlightLog:
+        """A `FlightLog` from a `pandas.DataFrame`; arguments as for `from_csv`."""
+        from ._readers import from_dataframe
+
+        return from_dataframe(df, columns, units, **kwargs)
+
+    @classmethod
+    def from_csv(
+        cls,
+        path: Any,
+        columns: Mapping[str, str] | None = None,
+        units: Mapping[str, str] | None = None,
+        *,
+        read_csv_kwargs: Mapping[str, Any] | None = None,
+        **kwargs: Any,
+    ) -> FlightLog:
+        """Read a CSV file with one row per sample (`pandas.read_csv`).
+
+        **Arguments:**
+
+        - `path`: the file.
+        - `columns`: signal name → column name. Default: every column whose name is a
+          signal name (see `SIGNALS`). Given, exactly these signals are read. The time
+          column is ``"time"`` unless mapped with ``columns={"time": ...}``.
+        - `units`: signal name (or ``"time"``) → the unit it is stored in; default SI.
+          Angles ``"deg"``/``"rad"``; rates ``"deg/s"``/``"rad/s"``; speeds ``"m/s"``,
+          ``"ft/s"``, ``"kts"`` (also ``"kt"``, ``"knots"``), ``"km/h"``; lengths ``"m"``,
+          ``"ft"``; specific force ``"m/s^2"``, ``"ft/s^2"``, ``"g"`` (9.80665 m/s²);
+          time ``"s"``, ``"ms"``, ``"us"``; throttle ``"fraction"``, ``"percent"``/``"%"``;
+          quaternion ``"1"``. A unit of the wrong kind for its signal is an error.
+        - `read_csv_kwargs`: passed to `pandas.read_csv` (e.g. ``{"sep": ";"}``).
+        - `**kwargs`: `name` (default: the file stem), `metadata`, `nan_policy`, as for
+          `FlightLog`. Empty cells are NaN, handled by `nan_policy`.
+
+        **Returns:** the `FlightLog`, with ``metadata["source"]``, ``["columns"]``,
+        ``["units"]`` recording what was read.
+        """
+        from ._readers import from_csv
+
+        return from_csv(path, columns, units, read_csv_kwargs=read_csv_kwargs, **kwargs)
+
+    @classmethod
+    def from_parquet(
+        cls,
+        path: Any,
+        columns: Mapping[str, str] | None = None,
+        units: Mapping[str, str] | None = None,
+        **kwargs: Any,
+    ) -> FlightLog:
+        """Read a Parquet file (`pandas.read_parquet` with pyarrow); arguments as `from_csv`."""
+        from ._readers import from_parquet
+
+        return from_parquet(path, columns, units, **kwargs)
+
+    @classmethod
+    def from_jsbsim_csv(
+        cls,
+        path: Any,
+        columns: Mapping[str, str] | None = None,
+        units: Mapping[str, str] | None = None,
+        **kwargs: Any,
+    ) -> FlightLog:
+        """Read the CSV that JSBSim writes with an ``<output type="CSV">`` directive.
+
+        JSBSim names the columns of its built-in groups in words with units (``<rates>``:
+        ``P (deg/s)``; ``<velocities>``: ``V_{Total} (ft/s)``, ``V_{North} (ft/s)``,
+        ``BodyAccel_X``; ``<aerosurfaces>``: ``Elevator Position (deg)``; ``<position>``:
+        ``Altitude ASL (ft)``, ``Phi (deg)``, ``Q(1)_{LOCAL}``, ``Alpha (deg)``), and a
+        ``<property>`` by its full path, ``/fdm/jsbsim/aero/alpha-rad`` (or by its
+        ``caption``). The mapping (a named property wins over a group column):
+
+        ==========================  ===================================================
+        signal                      JSBSim column (unit converted to SI)
+        ==========================  ===================================================
+        time                        ``Time`` (s)
+        elevator, rudder            ``fcs/{elevator,rudder}-pos-{rad,deg}``,
+                                    ``{Elevator,Rudder} Position (deg)``
+        aileron                     ½(right − left) of ``fcs/{left,right}-aileron-pos-*``
+                                    or ``{Left,Right} Aileron Position (deg)``
+        throttle                    ``fcs/throttle-pos-norm``
+        airspeed                    ``velocities/vt-fps``, ``velocities/vtrue-kts``,
+                                    ``V_{Total} (ft/s)`` (true airspeed)
+        alpha, beta                 ``aero/{alpha,beta}-{rad,deg}``, ``{Alpha,Beta} (deg)``
+        p, q, r                     ``velocities/{p,q,r}-rad_sec``, ``{P,Q,R} (deg/s)``
+                                    (body rates relative to the Earth)
+        roll, pitch, yaw            ``attitude/{phi,theta,psi}-{rad,deg}``,
+                                    ``{Phi,Theta,Psi} (deg)``
+        ax, ay, az                  ``BodyAccel_{X,Y,Z}`` (ft/s²: JSBSim's total
+                                    non-gravitational force / mass, i.e. specific force)
+        v_north, v_east, v_down     ``velocities/v-{north,east,down}-fps``,
+                                    ``V_{North,East,Down} (ft/s)``
+        altitude                    ``position/geod-alt-ft``, ``position/h-sl-ft``,
+                                    ``Altitude ASL (ft)`` (h-sl: not geodetic height)
+        quat_w .. quat_z            ``Q(1..4)_{LOCAL}`` (JSBSim's local-to-body
+                                    quaternion, which is ``q_OB``, scalar first)
+        ==========================  ===================================================
+
+        JSBSim's surface signs are jaxaero's (positive trailing edge down; rudder
+        trailing edge left). North/east/down positions are not read (JSBSim logs
+        latitude/longitude). `columns`/`units` add or override signals (e.g. a property
+        written under a caption); `**kwargs` as for `FlightLog`. If JSBSim was reset
+        mid-file (a second header), only the first run is read.
+        """
+        from ._readers import from_jsbsim_csv
+
+        return from_jsbsim_csv(path, columns, units, **kwargs)
+
+    @classmethod
+    def from_ulog(cls, path: Any, **kwargs: Any) -> FlightLog:
+        """Read a PX4 ULog file (via `pyulog`); see `jaxaero.io.read_ulog` for what it reads."""
+        from ._ulog import read_ulog
+
+        return read_ulog(path, **kwargs)
+
     # --- access -------------------------------------------------------------------------
 
     @property

@@ -1,0 +1,216 @@
+"""PX4 ULog reader (through `pyulog`), merging the topics onto one time base."""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ._flight_log import FlightLog
+
+# (topic, {signal: field}), best first: a signal is read from the first topic listed for it
+# that the file has (with all its fields). PX4 conventions: vehicle_attitude.q is the
+# Hamilton quaternion rotating FRD body components to NED (q_OB, scalar first);
+# vehicle_angular_velocity.xyz are body rates (rad/s); vehicle_local_position is NED (m,
+# m/s) from the local origin, ref_alt its altitude AMSL; vehicle_acceleration.xyz and
+# sensor_combined.accelerometer_m_s2 are body-axis specific force (m/s², including the
+# reaction to gravity: what an accelerometer reads).
+ULOG_TOPICS: tuple[tuple[str, dict[str, str]], ...] = (
+    ("vehicle_attitude", {"quat_w": "q[0]", "quat_x": "q[1]", "quat_y": "q[2]", "quat_z": "q[3]"}),
+    ("vehicle_angular_velocity", {"p": "xyz[0]", "q": "xyz[1]", "r": "xyz[2]"}),
+    ("vehicle_attitude", {"p": "rollspeed", "q": "pitchspeed", "r": "yawspeed"}),  # PX4 < 1.10
+    (
+        "vehicle_local_position",
+        {"north": "x", "east": "y", "down": "z", "v_north": "vx", "v_east": "vy", "v_down": "vz"},
+    ),
+    ("airspeed_validated", {"airspeed": "true_airspeed_m_s"}),
+    ("airspeed", {"airspeed": "true_airspeed_m_s"}),
+    ("vehicle_acceleration", {"ax": "xyz[0]", "ay": "xyz[1]", "az": "xyz[2]"}),
+    (
+        "sensor_combined",
+        {
+            "ax": "accelerometer_m_s2[0]",
+            "ay": "accelerometer_m_s2[1]",
+            "az": "accelerometer_m_s2[2]",
+        },
+    ),
+    ("actuator_controls_0", {"throttle": "control[3]"}),
+)
+
+# actuator_controls_0 (normalised −1..1): control[0] roll (+ right wing down), control[1]
+# pitch (+ nose up), control[2] yaw (+ nose right). In jaxaero's surface convention (right
+# aileron, elevator trailing edge down; rudder trailing edge left positive) each is the
+# opposite sign: surface = −limit · control.
+_SURFACES = {"aileron": "control[0]", "elevator": "control[1]", "rudder": "control[2]"}
+_CONTROLS = "actuator_controls_0"
+
+
+def _dataset(ulog, topic: str, instance: int):
+    for d in ulog.data_list:
+        if d.name == topic and d.multi_id == instance:
+            return d
+    return None
+
+
+def read_ulog(
+    path: Any,
+    *,
+    rate: float | None = None,
+    base_topic: str | None = None,
+    surface_limits: Mapping[str, float] | None = None,
+    instance: int = 0,
+    max_gap_factor: float = 5.0,
+    name: str | None = None,
+    metadata: Mapping[str, Any] | None = None,
+    nan_policy: str = "mask",
+) -> FlightLog:
+    """Read a PX4 ULog file into a `FlightLog` on one time base.
+
+    What it reads (the first topic listed that the file has, for each signal):
+
+    - ``vehicle_attitude.q[0..3]`` → ``quat_w..quat_z`` (``q_OB``: FRD body to NED);
+    - ``vehicle_angular_velocity.xyz[0..2]`` (else ``vehicle_attitude.rollspeed`` …) →
+      ``p, q, r`` (rad/s);
+    - ``vehicle_local_position.x, y, z, vx, vy, vz`` → ``north, east, down, v_north,
+      v_east, v_down`` (m, m/s, from the local origin), and ``ref_alt − z`` → ``altitude``
+      where the topic has ``ref_alt``;
+    - ``airspeed_validated.true_airspeed_m_s`` (else ``airspeed.true_airspeed_m_s``) →
+      ``airspeed``;
+    - ``vehicle_acceleration.xyz`` (else ``sensor_combined.accelerometer_m_s2``) →
+      ``ax, ay, az`` (body specific force, m/s²);
+    - ``actuator_controls_0.control[3]`` → ``throttle``; ``control[0..2]`` (roll, pitch,
+      yaw commands, −1..1) → ``aileron, elevator, rudder`` only with `surface_limits`
+      (rad at full command): ``surface = −limit · control`` (PX4's positive roll, pitch,
+      yaw commands are right wing down, nose up, nose right: right aileron, elevator
+      trailing edge up and rudder trailing edge right, all negative in jaxaero's
+      convention). ``actuator_outputs`` (PWM, mixer-specific) is not read.
+
+    Timestamps are µs since boot and become s since boot. The time base is the
+    timestamps of `base_topic` (default ``vehicle_attitude``, else the first topic read)
+    or, with `rate` (Hz), a uniform grid from the first to the last sample of any topic.
+    Every other topic is interpolated onto it as `FlightLog.resample` does (never across
+    a NaN, nor across an interval longer than `max_gap_factor` × that topic's median
+    interval); base times outside a topic's own span are masked for its signals.
+    Repeated timestamps within a topic keep the first sample.
+
+    **Arguments:**
+
+    - `path`: the ``.ulg`` file.
+    - `rate`, `base_topic`: the time base, as above.
+    - `surface_limits`: dict ``{"elevator": rad, "aileron": rad, "rudder": rad}``, the
+      deflection at full command of each surface to read.
+    - `instance`: the multi-instance id of each topic to read (``multi_id``).
+    - `name`, `metadata`, `nan_policy`: as for `FlightLog` (name defaults to the stem).
+
+    **Returns:** the `FlightLog`; ``metadata["topics"]`` says which topic and field each
+    signal came from, ``metadata["ulog_info"]`` holds the file's info messages.
+    """
+    try:
+        from pyulog import ULog
+    except ImportError as e:  # pragma: no cover - optional dependency
+        raise ImportError(
+            "FlightLog.from_ulog needs pyulog: pip install 'jaxaero[ulog]' (or pyulog)."
+        ) from e
+
+    surface_limits = dict(surface_limits or {})
+    for k in surface_limits:
+        if k not in _SURFACES:
+            raise ValueError(
+                f"surface_limits keys are {', '.join(_SURFACES)} (rad at full command); got {k!r}."
+            )
+    ulog = ULog(os.fspath(path))
+
+    # signal -> (topic, field); per topic the raw arrays.
+    sources: dict[str, tuple[str, str]] = {}
+    topic_data: dict[str, tuple[np.ndarray, dict[str, np.ndarray]]] = {}
+
+    def topic(name: str):
+        if name not in topic_data:
+            d = _dataset(ulog, name, instance)
+            if d is None:
+                return None
+            stamps = np.asarray(d.data["timestamp"], dtype=np.float64) * 1e-6
+            _, first = np.unique(stamps, return_index=True)
+            topic_data[name] = (stamps[first], {f: np.asarray(v)[first] for f, v in d.data.items()})
+        return topic_data[name]
+
+    values: dict[str, dict[str, np.ndarray]] = {}  # topic -> signal -> values (SI)
+    for name, fields in ULOG_TOPICS:
+        got = topic(name)
+        if got is None or not all(f in got[1] for f in fields.values()):
+            continue
+        for signal, field in fields.items():
+            if signal not in sources:
+                sources[signal] = (name, field)
+                values.setdefault(name, {})[signal] = got[1][field].astype(np.float64)
+        if name == "vehicle_local_position" and "ref_alt" in got[1] and "altitude" not in sources:
+            sources["altitude"] = (name, "ref_alt - z")
+            values[name]["altitude"] = got[1]["ref_alt"].astype(np.float64) - got[1]["z"]
+    if surface_limits:
+        got = topic(_CONTROLS)
+        if got is None:
+            raise ValueError(
+                f"surface_limits given, but {os.fspath(path)!r} has no {_CONTROLS} topic "
+                f"(instance {instance}) to read the surface commands from."
+            )
+        for signal, limit in surface_limits.items():
+            field = _SURFACES[signal]
+            sources[signal] = (_CONTROLS, f"-{limit} * {field}")
+            values.setdefault(_CONTROLS, {})[signal] = -float(limit) * got[1][field]
+    if not values:
+        topics = sorted({d.name for d in ulog.data_list})
+        raise ValueError(
+            f"{os.fspath(path)!r} has none of the topics read "
+            f"({', '.join(sorted(dict(ULOG_TOPICS)))}); it has: {', '.join(topics) or 'no data'}."
+        )
+
+    if rate is not None:
+        t0 = min(topic_data[n][0][0] for n in values)
+        t1 = max(topic_data[n][0][-1] for n in values)
+        n = int(np.floor((t1 - t0) * rate * (1 + 1e-12))) + 1
+        time = t0 + np.arange(n) / rate
+    else:
+        base = base_topic or (
+            "vehicle_attitude" if "vehicle_attitude" in values else next(iter(values))
+        )
+        if base not in values:
+            raise ValueError(
+                f"base_topic {base!r} is not among the topics read: {', '.join(values)}."
+            )
+        time = topic_data[base][0]
+
+    signals: dict[str, np.ndarray] = {}
+    for name, sig in values.items():
+        t_topic = topic_data[name][0]
+        if t_topic.size < 2:
+            for s in sig:
+                signals[s] = np.full(time.shape, np.nan)
+            continue
+        part = FlightLog(t_topic, sig, nan_policy="mask")
+        inside = (time >= t_topic[0]) & (time <= t_topic[-1])
+        gap = max_gap_factor * float(np.median(np.diff(t_topic)))
+        if inside.sum() >= 2:
+            on_base = part.resample(times=time[inside], max_gap=gap)
+        for s in sig:
+            x = np.full(time.shape, np.nan)
+            if inside.sum() >= 2:
+                x[inside] = np.where(on_base.mask[s], on_base[s], np.nan)
+            signals[s] = x
+
+    meta = {
+        "source": os.fspath(path),
+        "topics": sources,
+        "ulog_info": dict(ulog.msg_info_dict),
+        "start_timestamp_us": int(ulog.start_timestamp),
+    }
+    meta.update(metadata or {})
+    return FlightLog(
+        time,
+        signals,
+        name=Path(path).stem if name is None else name,
+        metadata=meta,
+        nan_policy=nan_policy,
+    )
