@@ -20,10 +20,15 @@ import json
 import math
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-from matplotlib.figure import Figure
-from matplotlib.patches import Ellipse
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+# matplotlib is imported where a figure is drawn, so that importing jaxaero (and using the
+# pure helpers below) does not load it.
 
 _DPI = 100
 _PATHS = ("path_north", "path_east", "path_down")
@@ -92,13 +97,13 @@ def rank_sensitivities(ds) -> dict[str, list[tuple[str, float]]]:
 
     **Arguments:**
 
-    - ``ds``: a sweep dataset with ``sensitivity`` (dims ``sample``,
+    - ``ds``: a sweep dataset (or ``SweepResult``) with ``sensitivity`` (dims ``sample``,
       ``outcome``, ``parameter``) and ``parameter_scale`` (dims ``parameter``).
 
     **Returns:** ``{outcome: [(parameter, effect), ...]}``, each list sorted
     by decreasing effect.
     """
-    _check_dataset(ds, "rank_sensitivities")
+    ds = _as_dataset(ds, "rank_sensitivities")
     for name in ("sensitivity", "parameter_scale"):
         if name not in ds:
             raise ValueError(
@@ -168,7 +173,8 @@ def plot_sweep(
 
     **Arguments:**
 
-    - ``ds``: the sweep ``xarray.Dataset`` (see the module docstring).
+    - ``ds``: the sweep ``xarray.Dataset`` (see the module docstring), or the
+      ``SweepResult`` holding it.
     - ``out_dir``: the folder to write to.
     - ``prefix``: start of every file name.
     - ``footprint``: names of two scalar outcomes, (vertical, horizontal).
@@ -179,7 +185,7 @@ def plot_sweep(
 
     **Returns:** the paths written, in the order above.
     """
-    _check_dataset(ds, "plot_sweep")
+    ds = _as_dataset(ds, "plot_sweep")
     if int(max_paths) < 1:
         raise ValueError(f"plot_sweep: max_paths must be at least 1; got {max_paths}.")
     if not 0.0 < float(confidence) < 1.0:
@@ -213,7 +219,9 @@ def plot_sweep(
     return paths
 
 
-def _trajectories(ds, success, max_paths) -> Figure:
+def _trajectories(ds, success, max_paths) -> "Figure":
+    from matplotlib.figure import Figure
+
     north, east, down = (np.asarray(ds[name].transpose("sample", ...).values) for name in _PATHS)
     fig = Figure(figsize=(9, 7), layout="constrained")
     ax = fig.add_subplot(projection="3d")
@@ -243,7 +251,10 @@ def _trajectories(ds, success, max_paths) -> Figure:
     return fig
 
 
-def _footprint(ds, success, footprint, confidence) -> Figure:
+def _footprint(ds, success, footprint, confidence) -> "Figure":
+    from matplotlib.figure import Figure
+    from matplotlib.patches import Ellipse
+
     vertical, horizontal = footprint
     xy = np.stack([ds[horizontal].values[success], ds[vertical].values[success]], axis=1)
     finite = np.all(np.isfinite(xy), axis=1)
@@ -281,7 +292,9 @@ def _footprint(ds, success, footprint, confidence) -> Figure:
     return fig
 
 
-def _histograms(ds, success, outcomes) -> Figure:
+def _histograms(ds, success, outcomes) -> "Figure":
+    from matplotlib.figure import Figure
+
     n = len(outcomes)
     ncols = math.ceil(math.sqrt(n))
     nrows = math.ceil(n / ncols)
@@ -308,7 +321,9 @@ def _histograms(ds, success, outcomes) -> Figure:
     return fig
 
 
-def _sensitivity(ranking) -> Figure:
+def _sensitivity(ranking) -> "Figure":
+    from matplotlib.figure import Figure
+
     n = len(ranking)
     n_bars = max((len(v) for v in ranking.values()), default=1)
     ncols = min(n, 3)
@@ -415,7 +430,9 @@ def _numpy_flight(trajectory, index) -> dict:
     return flight
 
 
-def _flight_figure(flight, title) -> Figure:
+def _flight_figure(flight, title) -> "Figure":
+    from matplotlib.figure import Figure
+
     deg = np.degrees
     panels = [
         ("airspeed (m/s)", [(flight["airspeed"], None)]),
@@ -465,16 +482,20 @@ def _flight_figure(flight, title) -> Figure:
 # Shared
 
 
-def _check_dataset(ds, caller):
+def _as_dataset(ds, caller):
+    """The sweep's ``xarray.Dataset``, from itself or from a ``SweepResult`` (``.dataset``)."""
     import xarray as xr
 
     if not isinstance(ds, xr.Dataset):
+        ds = getattr(ds, "dataset", ds)
+    if not isinstance(ds, xr.Dataset):
         raise ValueError(
-            f"{caller}: expected the xarray.Dataset of a sweep (jaxaero.sweep); got "
-            f"{type(ds).__name__}."
+            f"{caller}: expected the xarray.Dataset of a sweep (or the SweepResult of "
+            f"jaxaero.sweep.sweep); got {type(ds).__name__}."
         )
     if "sample" not in ds.dims:
         raise ValueError(f"{caller}: the dataset has no 'sample' dimension; is it a sweep result?")
+    return ds
 
 
 def _success(ds, caller) -> np.ndarray:
@@ -531,5 +552,5 @@ def _check_writable(paths, overwrite):
             )
 
 
-def _save(fig: Figure, path: Path):
+def _save(fig: "Figure", path: Path):
     fig.savefig(path, format="png", dpi=_DPI)

@@ -3,6 +3,9 @@
 import dataclasses
 import json
 import math
+import subprocess
+import sys
+from pathlib import Path
 
 import diffrax
 import jax
@@ -239,6 +242,28 @@ def test_plot_sweep_rejects_bad_options(tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
+NO_GLOBAL_STATE = """
+import sys
+sys.path.insert(0, {tests!r})
+import jaxaero.plotting
+assert "matplotlib" not in sys.modules, "importing jaxaero.plotting loaded matplotlib"
+from test_plotting import synthetic_sweep
+paths = jaxaero.plotting.plot_sweep(synthetic_sweep(), {out!r})
+assert len(paths) == 4
+assert "matplotlib.pyplot" not in sys.modules, "plot_sweep imported pyplot"
+print("ok")
+"""
+
+
+def test_plotting_leaves_matplotlib_global_state_alone(tmp_path):
+    """In a fresh interpreter: no matplotlib at import, no pyplot (global figures, backend)."""
+    code = NO_GLOBAL_STATE.format(tests=str(Path(__file__).parent), out=str(tmp_path))
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=300, check=False
+    )
+    assert out.returncode == 0 and out.stdout.strip() == "ok", out.stderr
+
+
 # ---------------------------------------------------------------------------------------------
 # plot_trajectory
 
@@ -251,18 +276,25 @@ def flight():
     return ja.simulate(model, y0, t1=2.0, ts=jnp.linspace(0.0, 2.0, 41), controls=controls)
 
 
-def test_plot_trajectory_of_a_real_flight(flight, tmp_path):
-    assert flight.success and np.ptp(np.asarray(flight.bank)) > 0.5  # it does roll
-    out = tmp_path / "flight.png"
+@pytest.fixture(scope="module")
+def flight_png(flight, tmp_path_factory):
+    out = tmp_path_factory.mktemp("flight") / "flight.png"
     assert plot_trajectory(flight, out, title="2 s roll") == [out]
-    assert_png(out)
+    return out
+
+
+def test_plot_trajectory_of_a_real_flight(flight, flight_png):
+    assert flight.success and np.ptp(np.asarray(flight.bank)) > 0.5  # it does roll
+    assert_png(flight_png)
     with pytest.raises(FileExistsError, match="overwrite=True"):
-        plot_trajectory(flight, out)
+        plot_trajectory(flight, flight_png)
     with pytest.raises(ValueError, match=r"ending in \.png"):
-        plot_trajectory(flight, tmp_path / "flight.pdf")
+        plot_trajectory(flight, flight_png.with_suffix(".pdf"))
+    with pytest.raises(ValueError, match="jaxaero.Trajectory"):
+        plot_trajectory(flight.position_ned, flight_png, overwrite=True)
 
 
-def test_plot_trajectory_batch_and_six_dof_panels(flight, tmp_path):
+def test_plot_trajectory_batch_and_six_dof_panels(flight, flight_png, tmp_path):
     """A batch of two (the second failed half-way: inf samples) and 6-DoF fields filled in."""
     n = flight.ts.shape[0]
     rates = jnp.stack([jnp.full(n, 0.1), jnp.zeros(n), jnp.linspace(0.0, 0.2, n)], axis=1)
@@ -278,6 +310,5 @@ def test_plot_trajectory_batch_and_six_dof_panels(flight, tmp_path):
     assert [p.name for p in paths] == ["batch_0.png", "batch_1.png"]
     for path in paths:
         assert_png(path)
-    single = plot_trajectory(flight, tmp_path / "single.png")[0]
     # Two more panels (body rates, Euler angles) make a taller figure.
-    assert imread(paths[0]).shape[0] > imread(single).shape[0]
+    assert imread(paths[0]).shape[0] > imread(flight_png).shape[0]
