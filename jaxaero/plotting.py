@@ -101,7 +101,8 @@ def rank_sensitivities(ds) -> dict[str, list[tuple[str, float]]]:
       ``outcome``, ``parameter``) and ``parameter_scale`` (dims ``parameter``).
 
     **Returns:** ``{outcome: [(parameter, effect), ...]}``, each list sorted
-    by decreasing effect.
+    by decreasing effect (ties by name; a NaN effect, from a NaN sensitivity of
+    a successful sample, ranks last rather than being averaged away).
     """
     ds = _as_dataset(ds, "rank_sensitivities")
     for name in ("sensitivity", "parameter_scale"):
