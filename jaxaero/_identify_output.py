@@ -1,0 +1,224 @@
+"""Output error: simulate every log with the candidate parameters and weigh the misfit.
+
+The measurement model is the simulation itself: ``jaxaero.simulate`` from the logged
+initial state with the logged inputs, sampled at the log's times; accelerometer
+outputs are the aerodynamic plus thrust force over mass in body axes (the specific
+force, from the model's own force evaluation). Residuals ``(y − ŷ)/σ`` per signal,
+zero where a sample is masked; angle residuals are wrapped to (−π, π].
+
+Logs of equal length are simulated together under ``jax.vmap``; groups of different
+lengths are concatenated.
+"""
+
+import diffrax
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import optax
+import optimistix as optx
+
+from ._frames import euler_from_quat, quat_from_euler, quat_mul, quat_y, quat_z
+from ._identify_data import ANGLES, LogData
+from ._identify_params import substitute
+from .models import SixDofReference, SixDofSequential
+from .simulate import simulate
+from .wind import Calm, Constant
+
+_FAILED = 1e3  # residual (in σ) of a sample the solver could not reach
+
+
+class Setup(eqx.Module):
+    """Everything the residual needs: the model, the logs and how θ maps onto them.
+
+    ``theta = theta_start + scale * x`` (x is what the solver sees, of order 1).
+    ``model_names``/``model_index``: model parameters and their positions in θ;
+    ``wind_index``: positions of the steady-wind components (or empty);
+    ``offset_index`` (n_logs, 9): position in θ of each initial-state offset, −1 if fixed.
+    ``groups``: ``LogData`` batched over logs of equal length, with ``group_logs``
+    the log numbers in each.
+    """
+
+    model: eqx.Module
+    wind: eqx.Module
+    theta_start: jnp.ndarray
+    scale: jnp.ndarray
+    groups: tuple
+    offset_index: jnp.ndarray
+    model_names: tuple = eqx.field(static=True)
+    model_index: tuple = eqx.field(static=True)
+    wind_index: tuple = eqx.field(static=True)
+    group_logs: tuple = eqx.field(static=True)
+    signals: tuple = eqx.field(static=True)
+    adjoint: diffrax.AbstractAdjoint = eqx.field(static=True)
+    rtol: float = eqx.field(static=True)
+    atol: float = eqx.field(static=True)
+    max_steps: int = eqx.field(static=True)
+
+
+def parameters(setup: Setup, theta):
+    """The model and wind with ``theta`` substituted, and the initial-state offsets (n_logs, 9)."""
+    model = setup.model
+    if setup.model_names:
+        values = [theta[i] for i in setup.model_index]
+        aircraft = substitute(model.aircraft, setup.model_names, values)
+        model = eqx.tree_at(lambda m: m.aircraft, model, aircraft)
+    wind = setup.wind
+    if setup.wind_index:
+        steady = Constant(jnp.stack([theta[i] for i in setup.wind_index]))
+        wind = steady if isinstance(wind, Calm) else wind + steady
+    idx = setup.offset_index
+    offsets = jnp.where(idx >= 0, theta[jnp.clip(idx, 0, None)], 0.0)
+    return model, wind, offsets
+
+
+def initial_state(model, wind, data: LogData, offsets):
+    """The model's state at the first sample: logged air data, attitude and rates plus offsets."""
+    v = data.initial
+    airspeed, alpha, beta, p, q, r, roll, pitch, yaw = (v[j] + offsets[j] for j in range(9))
+    q_o_b = quat_from_euler(yaw, pitch, roll)
+    q_o_abar = quat_mul(quat_mul(q_o_b, quat_y(-alpha)), quat_z(beta))
+    course, inclination, bank = euler_from_quat(q_o_abar)
+    return model.initial_state(
+        position_ned=v[9:12],
+        airspeed=airspeed,
+        course=course,
+        inclination=inclination,
+        bank=bank,
+        alpha=alpha,
+        beta=beta,
+        body_rates=jnp.stack([p, q, r]),
+        throttle=v[12],
+        wind=wind,
+        t0=data.time[0],
+    )
+
+
+def specific_force(model, t, state, wind, controls):
+    """Aerodynamic plus thrust force over mass, body axes (m/s²): what an accelerometer reads."""
+    if isinstance(model, SixDofSequential):
+        force_b = model._evaluate(t, state, wind, controls)[3].aux[0]
+    elif isinstance(model, SixDofReference):
+        force_b = model._evaluate(t, state, wind, controls).force_b
+    else:
+        raise ValueError(
+            "identify: accelerometer signals (ax, ay, az) need a 6-DoF model "
+            "(jaxaero.SixDofSequential or SixDofReference)."
+        )
+    return force_b / model.aircraft.mass
+
+
+def predict(setup: Setup, model, wind, data: LogData, offsets):
+    """Predicted signals (n, s) of one log and whether its simulation succeeded."""
+    y0 = initial_state(model, wind, data, offsets)
+    traj = simulate(
+        model,
+        y0,
+        t0=data.time[0],
+        t1=data.time[-1],
+        ts=data.time,
+        wind=wind,
+        controls=data.schedule,
+        adjoint=setup.adjoint,
+        throw=False,
+        rtol=setup.rtol,
+        atol=setup.atol,
+        max_steps=setup.max_steps,
+    )
+    columns = {
+        "airspeed": traj.airspeed,
+        "alpha": traj.alpha,
+        "beta": traj.beta,
+        "roll": traj.euler[:, 2],
+        "pitch": traj.euler[:, 1],
+        "yaw": traj.euler[:, 0],
+        "altitude": traj.altitude,
+    }
+    for j, name in enumerate(("p", "q", "r")):
+        columns[name] = traj.body_rates[:, j]
+    for j, name in enumerate(("north", "east", "down")):
+        columns[name] = traj.position_ned[:, j]
+        columns["v_" + name] = traj.velocity_ned[:, j]
+    if any(s in ("ax", "ay", "az") for s in setup.signals):
+        f = jax.vmap(lambda t, y: specific_force(model, t, y, wind, data.schedule))(
+            traj.ts, traj.state
+        )
+        columns.update(ax=f[:, 0], ay=f[:, 1], az=f[:, 2])
+    return jnp.stack([columns[s] for s in setup.signals], axis=1), traj.success
+
+
+def _wrap(d):
+    return jnp.arctan2(jnp.sin(d), jnp.cos(d))
+
+
+def errors(setup: Setup, x):
+    """Per group: measured − predicted (n_logs_in_group, n, s), 0 where masked; and success."""
+    theta = setup.theta_start + setup.scale * x
+    model, wind, offsets = parameters(setup, theta)
+    is_angle = jnp.asarray([s in ANGLES for s in setup.signals])
+    out, ok = [], []
+    for data, logs in zip(setup.groups, setup.group_logs, strict=True):
+        pred, success = jax.vmap(lambda d, o: predict(setup, model, wind, d, o))(
+            data, offsets[jnp.asarray(logs)]
+        )
+        e = data.measured - pred
+        e = jnp.where(is_angle, _wrap(e), e)
+        e = jnp.where(data.weight > 0, e, 0.0)
+        out.append(e)
+        ok.append(success)
+    return out, jnp.all(jnp.concatenate(ok))
+
+
+def residuals(x, setup: Setup, sigma):
+    """The weighted residual vector ``w (y − ŷ)/σ`` of all logs (what is least-squared)."""
+    out = []
+    for e, data in zip(errors(setup, x)[0], setup.groups, strict=True):
+        r = data.weight * e / sigma
+        out.append(jnp.where(jnp.isfinite(r), r, _FAILED).reshape(-1))
+    return jnp.concatenate(out)
+
+
+@eqx.filter_jit
+def solve_least_squares(x0, setup: Setup, sigma, solver, jac: str, max_steps: int):
+    """One optimistix least-squares solve at fixed weights: (x, result, steps)."""
+    sol = optx.least_squares(
+        lambda x, args: residuals(x, setup, args),
+        solver,
+        x0,
+        args=sigma,
+        options={"jac": "bwd" if jac == "rev" else "fwd"},
+        max_steps=max_steps,
+        throw=False,
+    )
+    return sol.value, sol.result == optx.RESULTS.successful, sol.stats["num_steps"]
+
+
+@eqx.filter_jit
+def solve_optax(x0, setup: Setup, sigma, optimizer, jac: str, steps: int):
+    """``steps`` optax updates of ``½‖r‖²`` at fixed weights: (x, final cost)."""
+
+    def cost(x):
+        r = residuals(x, setup, sigma)
+        return 0.5 * jnp.sum(r**2)
+
+    grad = jax.grad(cost) if jac == "rev" else (lambda x: jax.jacfwd(cost)(x))
+
+    def step(carry, _):
+        x, state = carry
+        updates, state = optimizer.update(grad(x), state, x)
+        return (optax.apply_updates(x, updates), state), None
+
+    (x, _), _ = jax.lax.scan(step, (x0, optimizer.init(x0)), None, length=steps)
+    return x, cost(x)
+
+
+@eqx.filter_jit
+def jacobian(x, setup: Setup, sigma, jac: str):
+    """``∂r/∂x`` (n_residuals, n_params) at ``x``."""
+    fn = lambda x: residuals(x, setup, sigma)
+    return jax.jacrev(fn)(x) if jac == "rev" else jax.jacfwd(fn)(x)
+
+
+@eqx.filter_jit
+def evaluate(x, setup: Setup):
+    """Measured − predicted per group, and whether every simulation succeeded."""
+    return errors(setup, x)
