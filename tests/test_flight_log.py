@@ -8,6 +8,7 @@ follows the format's published specification.
 """
 
 import math
+import struct
 
 import numpy as np
 import pytest
@@ -330,3 +331,257 @@ def test_reader_errors(tmp_path):
     pd.DataFrame(bad).to_csv(path, index=False)
     with pytest.raises(ValueError, match=r"time\[5\] = 0.04 s duplicates time\[4\]"):
         FlightLog.from_csv(path, columns=columns, units=units)
+
+
+# --- JSBSim CSV output ----------------------------------------------------------------------
+
+JSBSIM_OUTPUT = """<?xml version="1.0"?>
+<output name="{path}" type="CSV" rate="20">
+  <rates> ON </rates>
+  <velocities> ON </velocities>
+  <aerosurfaces> ON </aerosurfaces>
+  <position> ON </position>
+  <property> aero/alpha-rad </property>
+  <property caption="elevator (rad)"> fcs/elevator-pos-rad </property>
+  <property> fcs/throttle-pos-norm </property>
+</output>
+"""
+
+# JSBSim's properties, read after each frame, and what the log must hold at that time (SI).
+JSBSIM_PROPERTIES = {
+    "airspeed": ("velocities/vt-fps", 0.3048),
+    "alpha": ("aero/alpha-rad", 1.0),
+    "beta": ("aero/beta-rad", 1.0),
+    "p": ("velocities/p-rad_sec", 1.0),
+    "q": ("velocities/q-rad_sec", 1.0),
+    "r": ("velocities/r-rad_sec", 1.0),
+    "roll": ("attitude/phi-rad", 1.0),
+    "pitch": ("attitude/theta-rad", 1.0),
+    "v_north": ("velocities/v-north-fps", 0.3048),
+    "v_down": ("velocities/v-down-fps", 0.3048),
+    "altitude": ("position/h-sl-ft", 0.3048),
+    "elevator": ("fcs/elevator-pos-rad", 1.0),
+    "rudder": ("fcs/rudder-pos-rad", 1.0),
+    "throttle": ("fcs/throttle-pos-norm", 1.0),
+}
+
+
+@pytest.fixture(scope="module")
+def jsbsim_flight(tmp_path_factory):
+    """3 s of the c172x at 100 kt, trimmed, with an elevator doublet and an aileron pulse."""
+    jsbsim = pytest.importorskip("jsbsim")
+    folder = tmp_path_factory.mktemp("jsbsim")
+    csv, directive = folder / "c172x.csv", folder / "output.xml"
+    directive.write_text(JSBSIM_OUTPUT.format(path=csv))
+    fdm = jsbsim.FGFDMExec(jsbsim.get_default_root_dir())
+    fdm.set_debug_level(0)
+    fdm.load_model("c172x")
+    assert fdm.set_output_directive(str(directive))
+    fdm["ic/h-sl-ft"] = 3000.0
+    fdm["ic/vc-kts"] = 100.0
+    fdm["ic/psi-true-deg"] = 40.0
+    fdm.run_ic()
+    fdm["propulsion/set-running"] = -1
+    fdm["simulation/do_simple_trim"] = 1
+    names = [p for p, _ in JSBSIM_PROPERTIES.values()] + [
+        "fcs/left-aileron-pos-rad",
+        "fcs/right-aileron-pos-rad",
+        "attitude/psi-rad",
+        "forces/fbx-total-lbs",
+        "forces/fbz-total-lbs",
+        "inertia/mass-slugs",
+    ]
+    rows = []
+    while fdm.get_sim_time() < 3.0:
+        t = fdm.get_sim_time()
+        fdm["fcs/elevator-cmd-norm"] = 0.3 if 0.5 <= t < 1.0 else (-0.3 if 1.0 <= t < 1.5 else 0)
+        fdm["fcs/aileron-cmd-norm"] = 0.3 if 1.5 <= t < 2.0 else 0.0
+        fdm.run()
+        rows.append([fdm.get_sim_time()] + [fdm[p] for p in names])
+    del fdm  # closes the output file
+    table = np.array(rows)
+    props = {"time": table[:, 0]} | {p: table[:, j + 1] for j, p in enumerate(names)}
+    return FlightLog.from_jsbsim_csv(
+        csv, columns={"elevator": "elevator (rad)"}, units={"elevator": "rad"}
+    ), props
+
+
+def test_jsbsim_csv_against_property_api(jsbsim_flight):
+    log, props = jsbsim_flight
+    assert log.inputs == ("elevator", "aileron", "rudder", "throttle")
+    assert log.metadata["columns"]["alpha"] == "aero/alpha-rad"  # the named property wins
+    assert log.metadata["columns"]["beta"] == "Beta (deg)"  # group column, deg -> rad
+    assert log.sample_rate == pytest.approx(20.0, rel=1e-9)
+    # The row at t = 0 is written by run_ic, before the trim: compare the rows after it,
+    # each with the frame JSBSim reported at the same simulation time.
+    rows = log.time > 0
+    frame = np.array([np.argmin(np.abs(props["time"] - t)) for t in log.time[rows]])
+    np.testing.assert_allclose(props["time"][frame], log.time[rows], rtol=0, atol=1e-9)
+
+    # JSBSim prints about 12 significant digits (measured: 3e-12 relative on airspeed), and
+    # some angles in degrees; 1e-9 relative (plus 1e-12 absolute for values near zero)
+    # leaves a wide margin over printing and is far below any unit error.
+    def check(name, expected):
+        np.testing.assert_allclose(log[name][rows], expected, rtol=1e-9, atol=1e-12, err_msg=name)
+
+    for signal, (prop, factor) in JSBSIM_PROPERTIES.items():
+        check(signal, props[prop][frame] * factor)
+    check(
+        "aileron",
+        0.5 * (props["fcs/right-aileron-pos-rad"] - props["fcs/left-aileron-pos-rad"])[frame],
+    )
+    check("yaw", np.angle(np.exp(1j * props["attitude/psi-rad"][frame])))  # JSBSim: 0..2π
+    # BodyAccel is the specific force: JSBSim's total non-gravitational force over mass.
+    mass = props["inertia/mass-slugs"][frame]
+    check("ax", props["forces/fbx-total-lbs"][frame] / mass * 0.3048)
+    check("az", props["forces/fbz-total-lbs"][frame] / mass * 0.3048)
+    # The controls moved: a test with constant inputs could not tell the columns apart.
+    assert np.ptp(log["elevator"]) > 0.05 and np.ptp(log["aileron"]) > 0.05
+
+
+def test_jsbsim_quaternion_is_q_ob(jsbsim_flight):
+    # Q(1..4)_{LOCAL} read as q_OB must give JSBSim's own Euler angles through
+    # jaxaero._frames.euler_from_quat (the convention check of log.euler).
+    log, _ = jsbsim_flight
+    quat_only = FlightLog(log.time, {k: log[k] for k in ("quat_w", "quat_x", "quat_y", "quat_z")})
+    e = quat_only.euler
+    assert e.mask.all()
+    # The quaternion is printed to ~10 digits: angles agree to ~1e-9 rad.
+    for angle in ("roll", "pitch", "yaw"):
+        np.testing.assert_allclose(getattr(e, angle), log[angle], rtol=0, atol=1e-8, err_msg=angle)
+    assert np.ptp(log["roll"]) > 0.05  # the aileron pulse rolled it
+
+
+# --- PX4 ULog -------------------------------------------------------------------------------
+# A minimal ULog writer after the format's specification (docs.px4.io, "ULog File Format"):
+# a 16-byte header (magic "ULog" 01 12 35, version 1, start timestamp µs), then messages of
+# a 3-byte header (uint16 payload size, uint8 type) and a payload: 'F' format definitions
+# "name:type field;...", 'I' information "type key" + value, 'A' subscriptions (uint8
+# multi_id, uint16 msg_id, name), 'D' data (uint16 msg_id, the packed fields, without the
+# padding fields at the end of the format, which the specification says are not logged).
+
+_ULOG_TYPES = {"uint64_t": "Q", "float": "f", "double": "d", "uint8_t": "B", "int32_t": "i"}
+
+
+def _ulog_message(kind, payload):
+    return struct.pack("<HB", len(payload), ord(kind)) + payload
+
+
+def write_ulog(path, topics, start_us=0, info=None):
+    """Write `topics`: {name: (fields [(type, name, count)], rows [tuple of values])}."""
+    out = bytearray(b"ULog\x01\x12\x35" + struct.pack("<BQ", 1, start_us))
+    for key, value in (info or {}).items():
+        raw = value.encode()
+        head = f"char[{len(raw)}] {key}".encode()
+        out += _ulog_message("I", struct.pack("<B", len(head)) + head + raw)
+    for name, (fields, _) in topics.items():
+        spec = "".join(f"{t}[{n}] {f};" if n > 1 else f"{t} {f};" for t, f, n in fields)
+        out += _ulog_message("F", f"{name}:{spec}".encode())
+    packers = {}
+    for msg_id, (name, (fields, _)) in enumerate(topics.items()):
+        out += _ulog_message("A", struct.pack("<BH", 0, msg_id) + name.encode())
+        while fields[-1][1].startswith("_padding"):
+            fields = fields[:-1]
+        packers[msg_id] = struct.Struct("<" + "".join(f"{n}{_ULOG_TYPES[t]}" for t, _, n in fields))
+    # Data messages of all topics interleaved in time order, as a logger writes them.
+    messages = [
+        (row[0], msg_id, row) for msg_id, (_, rows) in enumerate(topics.values()) for row in rows
+    ]
+    for _, msg_id, row in sorted(messages, key=lambda m: (m[0], m[1])):
+        out += _ulog_message("D", struct.pack("<H", msg_id) + packers[msg_id].pack(*row))
+    path.write_bytes(bytes(out))
+
+
+def _stamps(t0, dt, n):
+    return [t0 + k * dt for k in range(n)]  # µs
+
+
+def test_ulog_round_trip(tmp_path):
+    pytest.importorskip("pyulog")
+    f4 = lambda x: float(np.float32(x))  # what a float field stores
+    att_us = _stamps(1_000_000, 10_000, 201)  # 100 Hz, 1 s .. 3 s since boot
+    rate_us = _stamps(1_002_500, 5_000, 400)  # 200 Hz, offset 2.5 ms
+    pos_us = _stamps(995_000, 20_000, 102)  # 50 Hz, starts before the attitude
+    air_us = _stamps(1_200_000, 50_000, 30)  # 20 Hz, starts at 1.2 s, ends at 2.65 s
+    yaw = lambda us: 0.3 + 0.2 * (us * 1e-6 - 1.0)  # rad, rotation about z only
+    p_lin = lambda t: 0.1 + 0.05 * t
+    tas = lambda t: 25.0 + 2.0 * t
+    air_rows = [(u, f4(tas(u * 1e-6)), 0.0, 0) for u in air_us]
+    air_rows[10] = (air_us[10], float("nan"), 0.0, 0)  # a dropout at 1.7 s
+    topics = {
+        "vehicle_attitude": (
+            [("uint64_t", "timestamp", 1), ("float", "q", 4), ("uint8_t", "_padding0", 4)],
+            [(u, f4(math.cos(yaw(u) / 2)), 0.0, 0.0, f4(math.sin(yaw(u) / 2))) for u in att_us],
+        ),
+        "vehicle_angular_velocity": (
+            [("uint64_t", "timestamp", 1), ("float", "xyz", 3)],
+            [(u, f4(p_lin(u * 1e-6)), f4(-0.02), f4(0.2)) for u in rate_us],
+        ),
+        "vehicle_local_position": (
+            [
+                ("uint64_t", "timestamp", 1),
+                ("float", "x", 1),
+                ("float", "y", 1),
+                ("float", "z", 1),
+                ("float", "vx", 1),
+                ("float", "vy", 1),
+                ("float", "vz", 1),
+                ("float", "ref_alt", 1),
+            ],
+            [
+                (u, f4(20 * u * 1e-6), 5.0, f4(-100 - u * 1e-6), 20.0, 0.0, -1.0, 400.0)
+                for u in pos_us
+            ],
+        ),
+        "airspeed_validated": (
+            [
+                ("uint64_t", "timestamp", 1),
+                ("float", "true_airspeed_m_s", 1),
+                ("float", "indicated_airspeed_m_s", 1),
+                ("int32_t", "selected", 1),
+            ],
+            air_rows,
+        ),
+        "actuator_controls_0": (
+            [("uint64_t", "timestamp", 1), ("float", "control", 8)],
+            [(u, 0.1, 0.5, -0.25, 0.7, 0, 0, 0, 0) for u in pos_us],
+        ),
+    }
+    path = tmp_path / "flight.ulg"
+    write_ulog(path, topics, start_us=990_000, info={"sys_name": "jaxaero"})
+
+    limits = {"elevator": 0.4, "aileron": 0.3, "rudder": 0.5}
+    log = FlightLog.from_ulog(path, surface_limits=limits)
+    # Time base: the attitude's µs stamps, in s since boot.
+    np.testing.assert_array_equal(log.time, np.array(att_us) * 1e-6)
+    assert log.metadata["ulog_info"]["sys_name"] == "jaxaero"
+    assert log.metadata["topics"]["p"] == ("vehicle_angular_velocity", "xyz[0]")
+    # The base topic is not interpolated: its float32 values exactly.
+    np.testing.assert_array_equal(log["quat_z"], [f4(math.sin(yaw(u) / 2)) for u in att_us])
+    np.testing.assert_allclose(log.euler.yaw, yaw(np.array(att_us)), rtol=0, atol=1e-6)
+    # Linear signals interpolated from other topics: exact up to the float32 storage of
+    # their samples (relative 6e-8); 1e-6 relative allows for that.
+    t = log.time
+    inside_rate = (t >= rate_us[0] * 1e-6) & (t <= rate_us[-1] * 1e-6)
+    assert not log.mask["p"][~inside_rate].any()  # outside its samples: masked
+    assert log.mask["p"][inside_rate].all()
+    np.testing.assert_allclose(log["p"][inside_rate], p_lin(t[inside_rate]), rtol=1e-6)
+    np.testing.assert_allclose(log["north"], 20 * t, rtol=1e-6)
+    np.testing.assert_allclose(log["altitude"], 400 - (-100 - t), rtol=1e-6)
+    # Airspeed: masked outside its span and within one of its intervals of the dropout.
+    air_t = np.array(air_us) * 1e-6
+    expected = (t >= air_t[0]) & (t <= air_t[-1]) & ~((t > air_t[9]) & (t < air_t[11]))
+    np.testing.assert_array_equal(log.mask["airspeed"], expected)
+    np.testing.assert_allclose(log["airspeed"][expected], tas(t[expected]), rtol=1e-6)
+    # Controls: throttle as logged; surfaces = −limit × command (PX4 signs, see read_ulog).
+    np.testing.assert_allclose(log["throttle"], f4(0.7), rtol=0)
+    np.testing.assert_allclose(log["elevator"], -0.4 * f4(0.5), rtol=1e-7)
+    np.testing.assert_allclose(log["aileron"], -0.3 * f4(0.1), rtol=1e-7)
+    np.testing.assert_allclose(log["rudder"], 0.5 * f4(0.25), rtol=1e-7)
+    # A uniform time base at 40 Hz over the span of all topics.
+    uniform = FlightLog.from_ulog(path, rate=40.0)
+    assert uniform.time[0] == pos_us[0] * 1e-6
+    np.testing.assert_allclose(np.diff(uniform.time), 0.025, rtol=1e-9)
+    assert not uniform.has("elevator")  # surfaces need their limits
+    with pytest.raises(ValueError, match="surface_limits keys"):
+        FlightLog.from_ulog(path, surface_limits={"flaps": 0.5})

@@ -445,7 +445,8 @@ class FlightLog:
         interpolated across. With `max_gap` (s), new samples in an original interval
         longer than that (missing rows) are masked too. ``roll`` and ``yaw`` interpolate
         along the shorter arc and are wrapped to (−π, π]; a complete quaternion
-        ``quat_*`` is interpolated component-wise on the same hemisphere and normalised.
+        ``quat_*`` is interpolated component-wise on the same hemisphere and normalised
+        (nlerp; samples at original times are kept as they are).
 
         **Returns:** a new `FlightLog` with the same signals and metadata.
         """
@@ -504,6 +505,8 @@ class FlightLog:
             qi = q0 + frac[:, None] * (q1 - q0)
             norm = np.linalg.norm(qi, axis=-1, keepdims=True)
             qi = np.where(norm > 0, qi / np.where(norm > 0, norm, 1.0), np.nan)
+            # An exact hit takes the original sample as it is (not renormalised).
+            qi = np.where(exact_left[:, None], q[i], np.where(exact_right[:, None], q[i + 1], qi))
             for j, k in enumerate(_QUAT):
                 out[k] = np.where(m, qi[:, j], np.nan)
         return FlightLog(new, out, name=self.name, metadata=self.metadata, nan_policy="mask")
