@@ -293,11 +293,35 @@ class FlightLog:
         return from_jsbsim_csv(path, columns, units, **kwargs)
 
     @classmethod
-    def from_ulog(cls, path: Any, **kwargs: Any) -> FlightLog:
-        """Read a PX4 ULog file (via `pyulog`); see `jaxaero.io.read_ulog` for what it reads."""
+    def from_ulog(
+        cls,
+        path: Any,
+        *,
+        rate: float | None = None,
+        base_topic: str | None = None,
+        surface_limits: Mapping[str, float] | None = None,
+        instance: int = 0,
+        max_gap_factor: float = 5.0,
+        **kwargs: Any,
+    ) -> FlightLog:
+        """Read a PX4 ULog file (via `pyulog`) onto one time base.
+
+        Reads attitude quaternion, body rates, local position and velocity, true airspeed,
+        specific force and throttle (and the surfaces, given `surface_limits` in rad at
+        full command); see `jaxaero.io.read_ulog` for the topics, the signs and the
+        merging rule. `**kwargs`: `name`, `metadata`, `nan_policy` as for `FlightLog`.
+        """
         from ._ulog import read_ulog
 
-        return read_ulog(path, **kwargs)
+        return read_ulog(
+            path,
+            rate=rate,
+            base_topic=base_topic,
+            surface_limits=surface_limits,
+            instance=instance,
+            max_gap_factor=max_gap_factor,
+            **kwargs,
+        )
 
     # --- access -------------------------------------------------------------------------
 
@@ -307,14 +331,14 @@ class FlightLog:
         return self._time
 
     @property
-    def signals(self) -> Mapping[str, np.ndarray]:
-        """Read-only dict signal name → values (SI, 0 where masked), in canonical order."""
-        return self._signals
+    def signals(self) -> dict[str, np.ndarray]:
+        """Dict signal name → values (SI, 0 where masked; read-only arrays), canonical order."""
+        return dict(self._signals)
 
     @property
-    def mask(self) -> Mapping[str, np.ndarray]:
-        """Read-only dict signal name → bool array, True where the sample is valid."""
-        return self._mask
+    def mask(self) -> dict[str, np.ndarray]:
+        """Dict signal name → bool array (read-only), True where the sample is valid."""
+        return dict(self._mask)
 
     def __getitem__(self, name: str) -> np.ndarray:
         """The values of a signal (SI; 0 at masked samples, see `mask`)."""
