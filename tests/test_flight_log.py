@@ -446,9 +446,11 @@ def test_jsbsim_quaternion_is_q_ob(jsbsim_flight):
     quat_only = FlightLog(log.time, {k: log[k] for k in ("quat_w", "quat_x", "quat_y", "quat_z")})
     e = quat_only.euler
     assert e.mask.all()
-    # The quaternion is printed to ~10 digits: angles agree to ~1e-9 rad.
+    # JSBSim prints the quaternion and the angles to full precision (measured: 3e-16 rad
+    # apart); 1e-12 rad leaves room for printing, while a wrong convention (conjugate,
+    # scalar last) is off by the angles themselves, 0.05 rad or more here.
     for angle in ("roll", "pitch", "yaw"):
-        np.testing.assert_allclose(getattr(e, angle), log[angle], rtol=0, atol=1e-8, err_msg=angle)
+        np.testing.assert_allclose(getattr(e, angle), log[angle], rtol=0, atol=1e-12, err_msg=angle)
     assert np.ptp(log["roll"]) > 0.05  # the aileron pulse rolled it
 
 
