@@ -469,14 +469,17 @@ def _construct(cls, where: str, *args, **kwargs):
         raise ValueError(f"{where}: {e}") from e
 
 
-def _unit_vector(value, owner: str, name: str) -> tuple[float, float, float]:
-    v = np.asarray(value, dtype=float)
+def _nonzero_vector(value, owner: str, name: str) -> tuple[float, float, float]:
+    try:
+        v = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        v = np.full(0, np.nan)
     if v.shape != (3,) or not np.all(np.isfinite(v)) or not np.linalg.norm(v) > 0:
         raise ValueError(
             f"{owner}({name}={value!r}) is invalid: {name} must be a finite, non-zero "
             "3-vector (north, east, down)."
         )
-    return tuple(float(x) for x in v / np.linalg.norm(v))
+    return tuple(float(x) for x in v)
 
 
 # --------------------------------------------------------------------------- components
@@ -641,7 +644,7 @@ def _direction(value, owner: str, name: str) -> tuple[float, float, float]:
                 f"down) or one of {', '.join(_NAMED_DIRECTIONS)}."
             )
         return _NAMED_DIRECTIONS[value]
-    return _unit_vector(value, owner, name)
+    return _nonzero_vector(value, owner, name)
 
 
 def _direction_config(vector: tuple[float, float, float]):
@@ -735,7 +738,8 @@ class Gust(AbstractWindComponent):
 
     def build(self, params: Mapping[str, Scalar], key=None) -> AbstractWindField:
         amplitude = jnp.asarray(params["gust_amplitude"])
-        component = jnp.asarray(self.component, dtype=amplitude.dtype)
+        component = np.asarray(self.component) / np.linalg.norm(self.component)
+        component = jnp.asarray(component, dtype=amplitude.dtype)
         start_m = (self.encounter_speed - self.speed) * params["gust_start"]
         return TravellingGust(
             amplitude=amplitude * component,
@@ -1074,16 +1078,6 @@ class WindDistribution(eqx.Module):
         """All parameter names, in a fixed order (steady, shear, gust, downburst, turbulence)."""
         return tuple(self.distributions())
 
-    def _sample_keys(self, key, n: int, start) -> tuple[Array, Array]:
-        if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 0:
-            raise ValueError(
-                f"WindDistribution: n must be a non-negative Python int (static under jit); "
-                f"got {n!r}."
-            )
-        indices = jnp.asarray(start) + jnp.arange(n)
-        keys = jax.vmap(lambda i: jax.random.split(jax.random.fold_in(key, i)))(indices)
-        return keys[:, 0], keys[:, 1]
-
     def sample_parameters(self, key, n: int, start=0) -> dict[str, Array]:
         """Parameters of samples ``start, ..., start + n - 1``.
 
@@ -1095,20 +1089,14 @@ class WindDistribution(eqx.Module):
 
         **Returns:** ``{name: array of shape (n,)}``. Sample ``i`` depends on
         ``(key, i)`` only, so chunks concatenate to the unchunked draw exactly.
+        (The draw is compiled, also when called outside ``jit``, so that eager
+        and jitted calls give the same bits.)
         """
-        parameter_keys, _ = self._sample_keys(key, n, start)
-        dists = self.distributions()
-
-        def one(k):
-            return {
-                name: d.sample(jax.random.fold_in(k, _name_tag(name))) for name, d in dists.items()
-            }
-
-        return jax.vmap(one)(parameter_keys)
+        return _draw_parameters(self, key, _check_n(n), jnp.asarray(start))
 
     def sample_keys(self, key, n: int, start=0) -> Array:
         """Turbulence realisation keys of samples ``start, ..., start + n - 1`` (leading axis n)."""
-        return self._sample_keys(key, n, start)[1]
+        return _draw_keys_jit(key, _check_n(n), jnp.asarray(start))[1]
 
     def field(self, params: Mapping[str, Scalar], key=None) -> AbstractWindField:
         """The wind field of one sample.
@@ -1150,7 +1138,7 @@ class WindDistribution(eqx.Module):
 
         Equal to ``jax.vmap(self.field)(self.sample_parameters(key, n), self.sample_keys(key, n))``.
         """
-        return jax.vmap(self.field)(self.sample_parameters(key, n), self.sample_keys(key, n))
+        return _draw_fields(self, key, _check_n(n))
 
     def means(self) -> dict[str, float]:
         """The mean of each parameter's distribution."""
@@ -1213,3 +1201,41 @@ class WindDistribution(eqx.Module):
                 kappa_range=(0.05, 20.0),
             ),
         )
+
+
+def _check_n(n) -> int:
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 0:
+        raise ValueError(
+            f"WindDistribution: n must be a non-negative Python int (static under jit); got {n!r}."
+        )
+    return int(n)
+
+
+def _draw_keys(key, n: int, start) -> tuple[Array, Array]:
+    """Parameter and realisation keys of samples ``start .. start + n - 1``.
+
+    ``jax.random.split(jax.random.fold_in(key, i))`` for each global index ``i``.
+    """
+    indices = start + jnp.arange(n, dtype=jnp.result_type(start, int))
+    keys = jax.vmap(lambda i: jax.random.split(jax.random.fold_in(key, i)))(indices)
+    return keys[:, 0], keys[:, 1]
+
+
+_draw_keys_jit = eqx.filter_jit(_draw_keys)
+
+
+@eqx.filter_jit
+def _draw_parameters(dist: WindDistribution, key, n: int, start) -> dict[str, Array]:
+    parameter_keys, _ = _draw_keys(key, n, start)
+    dists = dist.distributions()
+
+    def one(k):
+        return {name: d.sample(jax.random.fold_in(k, _name_tag(name))) for name, d in dists.items()}
+
+    return jax.vmap(one)(parameter_keys)
+
+
+@eqx.filter_jit
+def _draw_fields(dist: WindDistribution, key, n: int) -> AbstractWindField:
+    start = jnp.asarray(0)
+    return jax.vmap(dist.field)(_draw_parameters(dist, key, n, start), _draw_keys(key, n, start)[1])
