@@ -421,6 +421,15 @@ def _as_distribution(value, owner: str, name: str) -> AbstractDistribution:
     )
 
 
+def _describe(dist: AbstractDistribution) -> str:
+    """``Normal(mean=100.0, std=10.0)``: a distribution for an error message."""
+    try:
+        ((_, args),) = dist.to_config().items()
+    except (jax.errors.TracerArrayConversionError, jax.errors.ConcretizationTypeError):
+        return f"{type(dist).__name__}(<traced>)"
+    return f"{type(dist).__name__}({', '.join(f'{k}={v!r}' for k, v in args.items())})"
+
+
 def _require_positive_support(dist: AbstractDistribution, owner: str, name: str) -> None:
     """Trace-time check that every sample of ``dist`` is > 0 (skipped for traced parameters)."""
     try:
@@ -429,8 +438,8 @@ def _require_positive_support(dist: AbstractDistribution, owner: str, name: str)
         return
     if not low > 0:
         raise ValueError(
-            f"{owner}({name}={dist!r}) is invalid: {name} must be > 0 for every sample, but "
-            f"this distribution reaches {low}. Use a LogNormal, or a Uniform or "
+            f"{owner}({name}={_describe(dist)}) is invalid: {name} must be > 0 for every sample, "
+            f"but this distribution reaches {low}. Use a LogNormal, or a Uniform or "
             "TruncatedNormal with low > 0."
         )
 
@@ -820,7 +829,8 @@ class Downburst(AbstractWindComponent):
             return
         if not eps_high < z_low:
             raise ValueError(
-                f"Downburst(epsilon={self.epsilon!r}, z_star={self.z_star!r}) is invalid: every "
+                f"Downburst(epsilon={_describe(self.epsilon)}, z_star={_describe(self.z_star)}) is "
+                "invalid: every "
                 "sample of epsilon must be below every sample of z_star (the boundary layer lies "
                 f"inside the outflow); epsilon reaches {eps_high}, z_star goes down to {z_low}."
             )
