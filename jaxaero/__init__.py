@@ -5,12 +5,19 @@ The public API, re-exported flat; see the README for an example.
 
 from . import aircraft as aircraft
 from . import controls as controls
+from . import plotting as plotting
+from . import sampling as sampling
 from . import wind as wind
+from ._sweep import OUTCOMES as OUTCOMES
+from ._sweep import SweepResult as SweepResult
+from ._sweep import gate_miss as gate_miss
+from ._sweep import sweep as sweep
 from .atmosphere import US76 as US76
 from .atmosphere import AtmosphereState as AtmosphereState
 from .earth import WGS84 as WGS84
 from .earth import FlatEarth as FlatEarth
 from .earth import spherical_earth as spherical_earth
+from .io import FlightLog as FlightLog
 from .models import AbstractModel as AbstractModel
 from .models import PointMassAngles as PointMassAngles
 from .models import PointMassAnglesState as PointMassAnglesState

@@ -82,7 +82,7 @@ def mil_spec_turbulence(intensity: str, altitude) -> tuple[Array, Array]:
     1750 ft = 533.4 m. In this module's isotropic form ``length_scale`` is
     $L_u$ (the longitudinal integral scale; the transverse spectra then carry
     $L_v = L_u/2$ automatically). Examples: at 10 000 ft "moderate" gives
-    σ = 9.7 ft/s = 2.96 m/s.
+    σ = 9.4 ft/s = 2.87 m/s.
 
     - ``"light"``: exceedance probability 10⁻²; ``"moderate"``: 10⁻³;
       ``"severe"``: 10⁻⁵.

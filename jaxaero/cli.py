@@ -1,0 +1,254 @@
+"""The ``jaxaero`` command line: ``sweep``, ``simulate`` and ``fit``.
+
+    jaxaero sweep [--config FILE] [--n N] [--seed S] [--out PATH] [--overwrite] [--resume]
+                  [--coordinator HOST:PORT --num-processes P --process-id I]
+    jaxaero simulate [--config FILE] [--seed S] [--out PNG] [--overwrite]
+    jaxaero fit CONFIG.toml [--out DIR] [--overwrite]
+
+``jaxaero sweep`` with no arguments runs the built-in scenario (the aerobatic
+aircraft flying a Half-Cuban Eight through 1 000 sampled shear + gust +
+turbulence fields), prints a summary table and writes ``sweep.nc`` and PNG
+plots in ``sweep_plots/``. ``jaxaero sweep --print-config`` prints that
+scenario as TOML, to edit into your own ``--config`` file.
+
+Exit status 0 on success; on a refusal or an error, one line on stderr saying
+why, and status 1 (2 for a malformed command line).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+
+def _sweep_parser(sub):
+    p = sub.add_parser(
+        "sweep",
+        help="Monte Carlo sweep of a maneuver through sampled wind fields",
+        description="Fly a maneuver through N sampled wind fields; write a NetCDF result file, "
+        "a summary and plots. With no arguments: the built-in Half-Cuban Eight scenario.",
+    )
+    p.add_argument("--config", type=Path, help="scenario TOML file (default: built-in scenario)")
+    p.add_argument("--n", type=int, help="number of wind fields (overrides [sweep] n)")
+    p.add_argument("--seed", type=int, help="random seed (overrides [sweep] seed)")
+    p.add_argument("--out", type=Path, help="result file (overrides [output] path)")
+    p.add_argument("--plots", type=str, help="plot folder, '' for none (overrides [output] plots)")
+    p.add_argument("--chunk-size", type=int, help="flights per chunk (overrides [sweep])")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing result file")
+    p.add_argument("--resume", action="store_true", help="finish an interrupted sweep")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--print-config", action="store_true", help="print the scenario TOML and exit")
+    p.add_argument("--coordinator", help="HOST:PORT of process 0 (jax.distributed)")
+    p.add_argument("--num-processes", type=int, help="number of processes (jax.distributed)")
+    p.add_argument("--process-id", type=int, help="this process's index (jax.distributed)")
+    p.set_defaults(func=_sweep)
+
+
+def _simulate_parser(sub):
+    p = sub.add_parser(
+        "simulate",
+        help="fly one flight of a scenario and plot it",
+        description="Fly the scenario once, through the mean of its wind distribution (one "
+        "turbulence realisation from the seed), print its outcomes and plot it.",
+    )
+    p.add_argument("--config", type=Path, help="scenario TOML file (default: built-in scenario)")
+    p.add_argument("--seed", type=int, help="turbulence realisation seed")
+    p.add_argument("--out", type=Path, default=Path("flight.png"), help="plot file (PNG)")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing plot")
+    p.set_defaults(func=_simulate)
+
+
+def _overrides(args) -> dict:
+    sweep, output = {}, {}
+    if getattr(args, "n", None) is not None:
+        sweep["n"] = args.n
+    if getattr(args, "seed", None) is not None:
+        sweep["seed"] = args.seed
+    if getattr(args, "chunk_size", None) is not None:
+        sweep["chunk_size"] = args.chunk_size
+    if getattr(args, "plots", None) is not None:
+        output["plots"] = args.plots
+    out = {}
+    if sweep:
+        out["sweep"] = sweep
+    if output:
+        out["output"] = output
+    return out
+
+
+def _enable_x64():
+    # The command line is an application: it chooses double precision for its flights.
+    import jax
+
+    jax.config.update("jax_enable_x64", True)
+
+
+def _distributed(args):
+    given = [args.coordinator, args.num_processes, args.process_id]
+    if all(v is None for v in given):
+        return
+    if any(v is None for v in given):
+        raise ValueError(
+            "--coordinator, --num-processes and --process-id go together (the arguments of "
+            "jax.distributed.initialize)"
+        )
+    if args.num_processes < 1 or not 0 <= args.process_id < args.num_processes:
+        raise ValueError(
+            f"--process-id must be in 0..{args.num_processes - 1} and --num-processes ≥ 1"
+        )
+    import jax
+
+    jax.distributed.initialize(
+        coordinator_address=args.coordinator,
+        num_processes=args.num_processes,
+        process_id=args.process_id,
+    )
+
+
+def _plot_files(folder: Path, prefix: str) -> list[Path]:
+    names = ("trajectories", "footprint", "histograms", "sensitivity")
+    return [folder / f"{prefix}_{k}.png" for k in names]
+
+
+def _sweep(args) -> int:
+    from . import scenario as scenario_mod
+
+    if args.print_config:
+        if args.config is not None:
+            print(Path(args.config).read_text())
+        else:
+            print(scenario_mod.default_toml())
+        return 0
+    if args.overwrite and args.resume:
+        raise ValueError("choose --overwrite or --resume, not both")
+    _distributed(args)
+    _enable_x64()
+    import jax
+
+    from ._sweep import sweep
+    from .plotting import plot_sweep
+
+    scen = scenario_mod.load(args.config, overrides=_overrides(args))
+    out = Path(args.out) if args.out is not None else Path(scen.settings["output"]["path"])
+    plots = scen.settings["output"]["plots"]
+    plot_dir = Path(plots) if plots else None
+    writer = jax.process_index() == 0
+    if writer and plot_dir is not None and not (args.overwrite or args.resume):
+        existing = [p for p in _plot_files(plot_dir, out.stem) if p.exists()]
+        if existing:
+            raise FileExistsError(
+                f"{existing[0]} exists; pass --overwrite to replace the plots, or choose "
+                "[output] plots"
+            )
+    if writer and out.exists() and not (args.overwrite or args.resume):
+        raise FileExistsError(f"{out} exists; pass --overwrite to replace it, or --resume")
+
+    t = time.perf_counter()
+    result = sweep(
+        scen.model,
+        scen.initial_state,
+        scen.wind,
+        out=out,
+        overwrite=args.overwrite,
+        resume=args.resume,
+        progress=False if args.no_progress else None,
+        **scen.sweep_kwargs(),
+    )
+    elapsed = time.perf_counter() - t
+    if not writer:
+        return 0
+    n = result.dataset.sizes["sample"]
+    print(result.summary())
+    if result.dataset.attrs.get("chunk_size"):
+        print(
+            f"{n} flights in {elapsed:.1f} s (compilation included) on {len(jax.devices())} "
+            f"device(s), {jax.process_count()} process(es)"
+        )
+    print(f"results: {out}")
+    if plot_dir is not None:
+        written = plot_sweep(
+            result.dataset, plot_dir, prefix=out.stem, overwrite=args.overwrite or args.resume
+        )
+        for p in written:
+            print(f"plot: {p}")
+    return 0
+
+
+def _simulate(args) -> int:
+    _enable_x64()
+    import jax
+
+    from . import scenario as scenario_mod
+    from ._sweep import OUTCOMES
+    from .plotting import plot_trajectory
+    from .simulate import simulate
+
+    overrides = {"sweep": {"seed": args.seed}} if args.seed is not None else None
+    scen = scenario_mod.load(args.config, overrides=overrides)
+    if Path(args.out).exists() and not args.overwrite:
+        raise FileExistsError(f"{args.out} exists; pass --overwrite to replace it")
+    key = jax.random.PRNGKey(scen.settings["sweep"]["seed"])
+    field = scen.wind.field(scenario_mod.mean_parameters(scen.wind), key)
+    ts = jax.numpy.linspace(0.0, scen.t1, scen.settings["solver"]["num_times"])
+    s = scen.settings["solver"]
+    tr = simulate(
+        scen.model,
+        scen.initial_state(field),
+        t1=scen.t1,
+        wind=field,
+        controls=scen.controls,
+        ts=ts,
+        rtol=s["rtol"],
+        atol=s["atol"],
+        max_steps=s["max_steps"],
+        throw=False,
+    )
+    if not bool(tr.success):
+        from ._sweep import _result_code, result_name
+
+        print(f"the flight failed: {result_name(int(_result_code(tr.result)))}")
+    for name in scen.settings["sweep"]["outcomes"]:
+        value = OUTCOMES[name][0](tr)
+        print(f"{name}: {jax.numpy.round(value, 3)}")
+    title = (
+        f"{scen.settings['aircraft']['name']} {scen.settings['maneuver']['name']} "
+        f"({scen.settings['model']['type']}), mean wind"
+    )
+    for p in plot_trajectory(tr, args.out, title=title, overwrite=args.overwrite):
+        print(f"plot: {p}")
+    return 0 if bool(tr.success) else 1
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(
+        prog="jaxaero", description="Differentiable flight simulation through wind, in JAX."
+    )
+    sub = parser.add_subparsers(dest="command", metavar="{sweep,simulate,fit}")
+    _sweep_parser(sub)
+    _simulate_parser(sub)
+    try:
+        from ._fit_cli import add_fit_parser, fit_command
+    except ImportError:  # pragma: no cover - the fit command is optional while it is built
+        pass
+    else:
+        add_fit_parser(sub)
+        sub.choices["fit"].set_defaults(func=fit_command)
+    args = parser.parse_args(argv)
+    if args.command is None:
+        parser.print_help()
+        return 2
+    try:
+        return int(args.func(args) or 0)
+    except KeyboardInterrupt:
+        print("jaxaero: interrupted", file=sys.stderr)
+        return 130
+    except (ValueError, FileExistsError, FileNotFoundError, RuntimeError, OSError) as e:
+        message = " ".join(str(e).split())
+        print(f"jaxaero {args.command}: error: {message}", file=sys.stderr)
+        return 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
