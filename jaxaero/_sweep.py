@@ -286,10 +286,19 @@ def _fsync_dir(path: Path):
             os.close(fd)
 
 
-def _atomic_netcdf(ds, path: Path):
-    """Write ``ds`` to ``path`` via a temporary file in the same folder and a rename."""
+def _temporary(path: Path) -> str:
+    """A new empty file beside ``path`` with the permissions a plain ``open`` would give."""
     fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
     os.close(fd)
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(tmp, 0o666 & ~umask)
+    return tmp
+
+
+def _atomic_netcdf(ds, path: Path):
+    """Write ``ds`` to ``path`` via a temporary file in the same folder and a rename."""
+    tmp = _temporary(path)
     try:
         ds.to_netcdf(tmp, engine="netcdf4")
         with open(tmp, "rb+") as f:
@@ -390,8 +399,7 @@ class _Store:
         """Gather the chunk files into ``out`` (bounded memory: one chunk at a time)."""
         import netCDF4
 
-        fd, tmp = tempfile.mkstemp(prefix=self.out.name + ".", suffix=".tmp", dir=self.out.parent)
-        os.close(fd)
+        tmp = _temporary(self.out)
         try:
             first = self.read_chunk(0)
             n = self.manifest["n"]

@@ -1182,13 +1182,15 @@ class WindDistribution(eqx.Module):
 
     @classmethod
     def default(cls) -> "WindDistribution":
-        """The built-in scenario environment, for a ~30 s maneuver from the origin at 1000 m.
+        """The built-in scenario environment: a maneuver from the origin at 1000 m, north at 90 m/s.
 
         - steady wind: speed uniform 0–8 m/s, from a direction uniform 0–360°;
         - shear: north and east gradients normal(0, 0.005 1/s), zero at 1000 m;
         - a frozen vertical 1−cos gust (updraft for positive amplitude) varying
           along north: amplitude normal(2, 1) m/s, length uniform 50–150 m, met
-          at 90 m/s after a time uniform 5–25 s (leading edge 450–2250 m north);
+          at 90 m/s after a time uniform 0.5–2.5 s (leading edge 45–225 m north, so
+          that a Half-Cuban Eight, which pulls up after 2 s and comes back over the
+          start, crosses it on the way out and again on the way back);
         - von Kármán turbulence, σ uniform 0.5–2 m/s (light to moderate),
           L = 300 m, 32 modes, κ in (0.05, 20).
         """
@@ -1198,7 +1200,7 @@ class WindDistribution(eqx.Module):
             gust=Gust(
                 Normal(2.0, 1.0),
                 Uniform(50.0, 150.0),
-                Uniform(5.0, 25.0),
+                Uniform(0.5, 2.5),
                 direction="north",
                 component="up",
                 encounter_speed=90.0,
