@@ -1,127 +1,71 @@
-"""Monte Carlo wind sensitivity: a Half-Cuban Eight through 1 000 sampled wind fields.
+"""Monte Carlo wind sensitivity from Python: a Half-Cuban Eight through sampled wind fields.
 
-    python examples/monte_carlo.py [--n 1000] [--seed 0]
+    python examples/monte_carlo.py [--n 1000] [--seed 0] [--out sweep.nc]
 
-Each wind field is a random steady wind + altitude shear + a travelling 1−cos gust +
-frozen von Kármán turbulence (its own PRNG realisation). All flights run in one
-``jax.vmap``; the script prints the dispersion of the exit point, the worst cases, the
-sensitivity of the exit point to the wind parameters (``jax.jacfwd`` through the
-solver, at the mean wind) and how many flights the solver flagged.
+The same job as ``jaxaero sweep`` (the command line), written with the library calls
+it uses: a wind distribution (steady wind from a random direction, altitude shear, a
+travelling 1−cos gust and frozen von Kármán turbulence with its own realisation per
+sample), ``jaxaero.sweep`` (chunked, sharded over the devices, optionally written to a
+NetCDF file), its summary, the 95 % dispersion ellipse of the exit point and the
+ranking of the wind parameters by their effect (forward-mode sensitivities through
+the solver, per sample).
 """
 
 import argparse
-import time
 
-import diffrax
 import jax
-import jax.numpy as jnp
 import numpy as np
 
 import jaxaero as ja
+from jaxaero import sampling as s
 
-jax.config.update("jax_enable_x64", True)
-
-NAMES = [
-    "wind north",
-    "wind east",
-    "shear north",
-    "shear east",
-    "gust amplitude",
-    "gust start",
-    "turbulence sigma",
-]
-MEAN = np.array([0.0, 0.0, 0.0, 0.0, 2.0, 250.0, 1.0])
-STD = np.array([4.0, 4.0, 0.005, 0.005, 2.0, 100.0, 0.5])
-
-
-def make_wind(params, key):
-    """A wind field from 7 parameters and a turbulence key (see NAMES)."""
-    steady = ja.wind.LinearShear(
-        wind_at_reference=jnp.stack([params[0], params[1], 0.0]),
-        gradient=jnp.stack([params[2], params[3], 0.0]),
-        reference_altitude=1000.0,
-    )
-    gust = ja.wind.TravellingGust(
-        amplitude=jnp.stack([0.0, 0.0, -params[4]]),
-        direction=(1.0, 0.0, 0.0),
-        length=100.0,
-        start=params[5],
-    )
-    turbulence = ja.wind.FrozenTurbulence(
-        key, sigma=jnp.abs(params[6]), length_scale=300.0, num_modes=32, kappa_range=(0.05, 20.0)
-    )
-    return steady + gust + turbulence
-
-
-MODEL = ja.PointMassQuaternion(ja.aircraft.aerobatic())
-CONTROLS = ja.controls.half_cuban_eight()
-T1 = float(CONTROLS.times[-1])
-
-
-def fly(params, key, adjoint=None):
-    wind = make_wind(params, key)
-    y0 = MODEL.initial_state(position_ned=(0.0, 0.0, -1000.0), airspeed=90.0, wind=wind)
-    tr = ja.simulate(
-        MODEL,
-        y0,
-        t1=T1,
-        wind=wind,
-        controls=CONTROLS,
-        ts=jnp.linspace(0.0, T1, 121),
-        throw=False,
-        adjoint=adjoint or diffrax.RecursiveCheckpointAdjoint(),
-    )
-    return tr.position_ned[-1], jnp.min(tr.altitude), jnp.max(tr.load_factor), tr.success
+jax.config.update("jax_enable_x64", True)  # this script's choice; the library never sets it
 
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--n", type=int, default=1000, help="number of wind fields (default 1000)")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--out", help="NetCDF result file (default: keep in memory)")
     args = parser.parse_args()
     if args.n < 1:
         parser.error("--n must be at least 1")
-    key_params, key_turb = jax.random.split(jax.random.PRNGKey(args.seed))
-    params = MEAN + STD * np.asarray(jax.random.normal(key_params, (args.n, 7)))
-    keys = jax.random.split(key_turb, args.n)
 
-    batched = jax.jit(jax.vmap(fly))
-    t = time.perf_counter()
-    final, min_alt, max_n, ok = jax.block_until_ready(batched(jnp.asarray(params), keys))
-    elapsed = time.perf_counter() - t
-    ok = np.asarray(ok)
-    final = np.asarray(final)[ok]
-    print(
-        f"{args.n} Half-Cuban Eights through sampled winds: {elapsed:.1f} s "
-        f"(compile included); {int(ok.sum())} succeeded, {int((~ok).sum())} flagged"
-    )
-    mean = final.mean(axis=0)
-    cov = np.cov(final[:, :2].T)
-    print(f"exit point north/east/down mean: {mean.round(1)} m")
-    print(f"exit point std north/east/down: {final.std(axis=0).round(2)} m")
-    eig, vec = np.linalg.eigh(cov)
-    angle = np.degrees(np.arctan2(vec[1, -1], vec[0, -1]))
-    print(
-        f"95 % dispersion ellipse (north-east): semi-axes {np.sqrt(5.991 * eig[::-1]).round(1)} m,"
-        f" major axis at {angle:.0f} deg from north"
-    )
-    print(
-        f"minimum altitude: 1st percentile {np.percentile(np.asarray(min_alt)[ok], 1):.1f} m; "
-        f"max load factor: 99th percentile {np.percentile(np.asarray(max_n)[ok], 99):.2f} g"
-    )
+    wind = s.WindDistribution(
+        steady=s.SteadyWind(speed=s.Uniform(0.0, 8.0), direction=s.Uniform(0.0, 360.0)),
+        shear=s.Shear(gradient_north=s.Normal(0.0, 0.005), gradient_east=s.Normal(0.0, 0.005)),
+        gust=s.Gust(amplitude=s.Normal(2.0, 1.0), length=s.Uniform(50.0, 150.0),
+                    start=s.Uniform(0.5, 2.5)),
+        turbulence=s.Turbulence(sigma=s.Uniform(0.5, 2.0), length_scale=300.0),
+    )  # fmt: skip
+    model = ja.PointMassQuaternion(ja.aircraft.aerobatic())
+    controls = ja.controls.half_cuban_eight()
 
-    # Sensitivity of the exit point to the wind parameters, at the mean wind.
-    sens = jax.jit(jax.jacfwd(lambda p: fly(p, keys[0], diffrax.ForwardMode())[0]))(
-        jnp.asarray(MEAN)
+    def start(w):  # the entry is air-relative in each sampled wind
+        return model.initial_state(position_ned=(0.0, 0.0, -1000.0), airspeed=90.0, wind=w)
+
+    result = ja.sweep(
+        model,
+        start,
+        wind,
+        n=args.n,
+        key=args.seed,
+        t1=float(controls.times[-1]),
+        controls=controls,
+        outcomes=["final_position", "min_altitude", "max_load_factor"],
+        sensitivities=True,
+        chunk_size=250,
+        out=args.out,
     )
-    scaled = np.asarray(sens) * STD  # metres per standard deviation
-    order = np.argsort(-np.linalg.norm(scaled, axis=0))
-    print("sensitivity of the exit point (m per standard deviation of each parameter):")
-    for j in order:
-        print(
-            f"  {NAMES[j]:>17s}: north {scaled[0, j]:8.2f}  east {scaled[1, j]:8.2f}  "
-            f"down {scaled[2, j]:8.2f}"
-        )
+    print(result.summary())
+    center, semi, angle = result.dispersion_ellipse("final_north", "final_east", 0.95)
+    print(
+        f"95 % dispersion ellipse of the exit point: centre {center.round(1)} m (north, east), "
+        f"semi-axes {semi.round(1)} m, major axis at {np.degrees(angle):.0f} deg from north"
+    )
+    print("sensitivity of the exit point north (m per standard deviation of each parameter):")
+    for name, value in result.sensitivity_ranking()["final_north"]:
+        print(f"  {name:>24s}: {value:8.2f}")
 
 
 if __name__ == "__main__":

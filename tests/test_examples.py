@@ -16,8 +16,9 @@ def test_monte_carlo_example_runs():
         check=False,
     )
     assert out.returncode == 0, out.stderr
-    assert "16 succeeded" in out.stdout
-    assert "sensitivity of the exit point" in out.stdout
+    assert "16 flights, 16 succeeded" in out.stdout
+    assert "sensitivity of the exit point north" in out.stdout
+    assert "wind_direction" in out.stdout
 
 
 def test_monte_carlo_example_rejects_bad_n():
