@@ -18,6 +18,7 @@ why, and status 1 (2 for a malformed command line).
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 from pathlib import Path
@@ -112,6 +113,20 @@ def _plot_files(folder: Path, prefix: str) -> list[Path]:
     return [folder / f"{prefix}_{k}.png" for k in names]
 
 
+def _cpu_devices():
+    """One XLA host device per core for a single-process sweep (unless XLA_FLAGS says otherwise).
+
+    On a CPU-only machine XLA's intra-op threads leave cores idle on these small
+    per-sample programs; sharding the batch over one device per core is faster (see
+    benchmarks/bench_point_mass.py). Has no effect on GPU platforms, nor once JAX has
+    started.
+    """
+    flags = os.environ.get("XLA_FLAGS", "")
+    if "xla_force_host_platform_device_count" not in flags:
+        count = os.cpu_count() or 1
+        os.environ["XLA_FLAGS"] = f"{flags} --xla_force_host_platform_device_count={count}".strip()
+
+
 def _sweep(args) -> int:
     from . import scenario as scenario_mod
 
@@ -123,6 +138,8 @@ def _sweep(args) -> int:
         return 0
     if args.overwrite and args.resume:
         raise ValueError("choose --overwrite or --resume, not both")
+    if args.coordinator is None:
+        _cpu_devices()
     _distributed(args)
     _enable_x64()
     import jax
