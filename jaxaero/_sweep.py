@@ -334,8 +334,7 @@ class _Store:
         """Returns ``("complete" | "run", done mask)``; raises on refusal."""
         done = np.zeros(num_chunks, bool)
         if self.overwrite:
-            if self.out.exists():
-                self.out.unlink()
+            # The old result stays until the new one replaces it (atomically) at the end.
             if self.partial.exists():
                 shutil.rmtree(self.partial)
         elif self.out.exists():
@@ -841,6 +840,7 @@ def sweep(
     show = progress if progress is not None else sys.stderr.isatty()
     bar = _progress_bar(n, show and writer)
     bar.update(int(sum(min(chunk, n - i * chunk) for i in range(num_chunks) if done[i])))
+    write_error = None
     for i in range(num_chunks):
         start = i * chunk
         count = min(chunk, n - start)
@@ -859,10 +859,17 @@ def sweep(
                 try:
                     store.write_chunk(i, ds)
                 except OSError as e:
-                    bar.close()
-                    raise _disk_error(e, store.partial, int(done.sum()), num_chunks) from e
+                    write_error = _disk_error(e, store.partial, int(done.sum()), num_chunks)
             else:
                 in_memory.append(ds)
+        if store is not None and jax.process_count() > 1:
+            # Every process stops if process 0 could not write (no one waits in a collective).
+            failed = _broadcast(np.asarray([write_error is not None], np.int32))[0]
+            if failed and write_error is None:
+                write_error = RuntimeError("sweep: process 0 could not write the results.")
+        if write_error is not None:
+            bar.close()
+            raise write_error
         done[i] = True
         bar.update(count)
         if callback is not None:

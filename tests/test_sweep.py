@@ -245,3 +245,25 @@ def test_bad_input(sweep_case, tmp_path):
         ja.sweep(model, y0, wind, out=tmp_path / "x.nc", overwrite=True, resume=True, **kw)
     with pytest.raises(ValueError, match="std"):
         s.Normal(0.0, -1.0)
+
+
+def test_overwrite_replaces_only_when_the_new_result_is_complete(written, sweep_case, tmp_path):
+    """overwrite=True: the old file stays until the new sweep's file replaces it."""
+    import shutil
+
+    model, y0, wind, kw = sweep_case
+    out = tmp_path / "old.nc"
+    shutil.copy(written.path, out)
+
+    def interrupt(chunk, done, n):
+        assert out.exists()  # the old result is still there while the new one runs
+        if chunk == 1:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        ja.sweep(model, y0, wind, out=out, overwrite=True, callback=interrupt,
+                 **{**kw, "key": 8})  # fmt: skip
+    assert xr.load_dataset(out).attrs["seed"] == 7
+    new = ja.sweep(model, y0, wind, out=out, overwrite=True, **{**kw, "key": 8})
+    assert new.dataset.attrs["seed"] == 8
+    assert not np.array_equal(new.dataset["wind_speed"].values, written.dataset["wind_speed"])
