@@ -177,19 +177,65 @@ def residuals(x, setup: Setup, sigma):
     return jnp.concatenate(out)
 
 
+def _value_and_jacobian(x, setup: Setup, sigma, jac: str):
+    """The residuals and ``∂r/∂x`` (n_residuals, n_params), by forward or reverse mode."""
+
+    def fn(x):
+        r = residuals(x, setup, sigma)
+        return r, r
+
+    j, r = (jax.jacrev if jac == "rev" else jax.jacfwd)(fn, has_aux=True)(x)
+    return r, j
+
+
+def _materialised(setup: Setup, sigma, jac: str):
+    """The residual function with a JVP that forms the whole Jacobian once.
+
+    optimistix linearises the residual and applies the linear map several times per
+    step (the damped solve, the predicted reduction); each application of a linearised
+    ODE solve is another copy of the tangent integration in the compiled program. Here
+    the Jacobian is computed once per linearisation (``jacfwd`` through
+    ``diffrax.ForwardMode``, or ``jacrev`` through ``RecursiveCheckpointAdjoint``) and
+    the linear map is a matrix product: a program a third the size, and the Jacobian at
+    the solution comes back with the solver state.
+    """
+
+    @jax.custom_jvp
+    def fn(x):
+        return residuals(x, setup, sigma)
+
+    @fn.defjvp
+    def fn_jvp(primals, tangents):
+        (x,), (t,) = primals, tangents
+        r, j = _value_and_jacobian(x, setup, sigma, jac)
+        return r, j @ t
+
+    return fn
+
+
 @eqx.filter_jit
 def solve_least_squares(x0, setup: Setup, sigma, solver, jac: str, max_steps: int):
-    """One optimistix least-squares solve at fixed weights: (x, result, steps)."""
+    """One optimistix least-squares solve at fixed weights.
+
+    **Returns:** ``(x, converged, steps, residuals, jacobian)`` at the solution.
+    """
+    fn = _materialised(setup, sigma, jac)
     sol = optx.least_squares(
-        lambda x, args: residuals(x, setup, args),
+        lambda x, args: fn(x),
         solver,
         x0,
-        args=sigma,
-        options={"jac": "bwd" if jac == "rev" else "fwd"},
+        options={"jac": "fwd"},
         max_steps=max_steps,
         throw=False,
     )
-    return sol.value, sol.result == optx.RESULTS.successful, sol.stats["num_steps"]
+    info = sol.state.f_info
+    return (
+        sol.value,
+        sol.result == optx.RESULTS.successful,
+        sol.stats["num_steps"],
+        info.residual,
+        info.jac.as_matrix(),
+    )
 
 
 @eqx.filter_jit
@@ -212,10 +258,9 @@ def solve_optax(x0, setup: Setup, sigma, optimizer, jac: str, steps: int):
 
 
 @eqx.filter_jit
-def jacobian(x, setup: Setup, sigma, jac: str):
-    """``∂r/∂x`` (n_residuals, n_params) at ``x``."""
-    fn = lambda x: residuals(x, setup, sigma)
-    return jax.jacrev(fn)(x) if jac == "rev" else jax.jacfwd(fn)(x)
+def value_and_jacobian(x, setup: Setup, sigma, jac: str):
+    """The residuals and ``∂r/∂x`` at ``x`` (for the optax path's standard errors)."""
+    return _value_and_jacobian(x, setup, sigma, jac)
 
 
 @eqx.filter_jit

@@ -74,7 +74,10 @@ class IdentificationResult(eqx.Module):
       noise standard deviation (SI; equation error: per coefficient equation).
     - ``cost``: ``½ Σ r²`` of the weighted residuals at the solution; ``iterations``:
       solver steps (all relaxation rounds); ``rounds``: noise-relaxation rounds;
-      ``success``: the solver converged and every simulation succeeded.
+      ``success``: the solver converged (last round) and every simulation succeeded;
+      ``noise_settled``: the noise estimates changed by less than ``noise_tol`` in the
+      last round (with noise-free data they keep shrinking towards the model error, and
+      this stays false while the estimates are fine).
     - ``method``, ``signals``; ``fits``: per log, a dict of numpy arrays ``time``,
       ``measured``, ``predicted``, ``weight`` (n × signals), for ``report``.
     """
@@ -97,6 +100,7 @@ class IdentificationResult(eqx.Module):
     signals: tuple
     fits: list
     stderr_corrected: dict | None = None
+    noise_settled: bool = True
 
     def report(self, out_dir=None) -> str:
         """A text table (estimate, standard error, relative %, start) and fit statistics.
@@ -421,28 +425,41 @@ def _output_error(
         solver = optx.GaussNewton(rtol=tol, atol=tol)
     else:
         solver = optax.adam(learning_rate)
-    iterations, rounds, converged = 0, 0, False
-    for rounds in range(1, noise_rounds + 1):
+    iterations, rounds, noise_settled = 0, 0, False
+    j, j_sigma = None, sigma
+    for rounds in range(1, noise_rounds + 1):  # noqa: B007 (reported after the loop)
         if optimizer == "optax":
             x, _ = oe.solve_optax(x, setup, jnp.asarray(sigma, dtype), solver, jac, max_iterations)
             steps, ok = max_iterations, True
         else:
-            x, ok, steps = oe.solve_least_squares(
+            x, ok, steps, _, j = oe.solve_least_squares(
                 x, setup, jnp.asarray(sigma, dtype), solver, jac, max_iterations
             )
+            j_sigma = sigma
         iterations += int(steps)
         errors, _ = oe.evaluate(x, setup)
         new_sigma = _noise_std(setup, errors)
         change = np.max(np.abs(new_sigma / sigma - 1.0))
         sigma = new_sigma
         if change < noise_tol:
-            converged = bool(ok)
+            noise_settled = True
             break
     errors, sims_ok = oe.evaluate(x, setup)
-    j = np.asarray(oe.jacobian(x, setup, jnp.asarray(sigma, dtype), jac), float)
+    if j is None:
+        _, j = oe.value_and_jacobian(x, setup, jnp.asarray(sigma, dtype), jac)
+        j_sigma = sigma
+    # r = w (y − ŷ)/σ: a Jacobian formed with the previous round's σ is rescaled to the final σ.
+    n_signals = len(signals)
+    j = np.asarray(j, float) * np.tile(j_sigma / sigma, j.shape[0] // n_signals)[:, None]
     scale = np.asarray(setup.scale, float)
     j_theta = j / scale[None, :]
-    r = np.asarray(oe.residuals(x, setup, jnp.asarray(sigma, dtype)), float)
+    r = np.concatenate(
+        [
+            (np.asarray(d.weight) * np.asarray(e) / sigma).reshape(-1)
+            for e, d in zip(errors, setup.groups, strict=True)
+        ]
+    )
+    r = np.where(np.isfinite(r), r, oe._FAILED)
     fisher = j_theta.T @ j_theta
     cov = np.linalg.pinv(fisher)
     stderr = np.sqrt(np.clip(np.diag(cov), 0.0, None))
@@ -481,7 +498,8 @@ def _output_error(
         cost=float(0.5 * np.sum(r**2)),
         iterations=iterations,
         rounds=rounds,
-        success=bool(converged and bool(sims_ok) and np.all(np.isfinite(theta))),
+        success=bool(ok and bool(sims_ok) and np.all(np.isfinite(theta))),
+        noise_settled=noise_settled,
         method="output_error" + ("" if optimizer == "levenberg_marquardt" else f" ({optimizer})"),
         signals=tuple(signals),
         fits=fits,

@@ -1,0 +1,267 @@
+"""Equation error: linear regression of measured force and moment coefficients.
+
+From the measured states alone (no simulation; Klein & Morelli, *Aircraft System
+Identification*, ch. 5):
+
+- dynamic pressure ``q̄ = ½ ρ(h) V²`` (the model's atmosphere at the measured altitude),
+  thrust ``T`` from the aircraft's propulsion model at the logged throttle;
+- body force coefficients from the accelerometers (specific force ``a``):
+  ``C_X = (m a_x − T)/(q̄ S)``, ``C_Y = m a_y/(q̄ S)``, ``C_Z = m a_z/(q̄ S)``, and the
+  wind-axis ``(−C_D, C_Y, −C_L) = M_ĀB (C_X, C_Y, C_Z)``;
+- moment coefficients from Euler's equation with body rates differentiated
+  numerically (Savitzky–Golay, quadratic, over about 0.2 s):
+  ``M = I ω̇ + ω × (I ω + h)``, referred to the aerodynamic reference point
+  (``+ cg × F_aero``), ``C_l = L/(q̄ S b)``, ``C_m = M/(q̄ S c̄)``, ``C_n = N/(q̄ S b)``;
+- regressors of ``LinearAero``: ``C_L`` on (1, α, q̂, δe); ``C_D`` on (1, C_L²) with the
+  measured ``C_L``; ``C_Y`` on (β, p̂, r̂, δr); ``C_l``, ``C_n`` on (β, p̂, r̂, δa, δr);
+  ``C_m`` on (1, α, q̂, δe); hats as in ``LinearAero`` (``p̂ = p b/2V``, …).
+
+Parameters not being fitted are held at their current values (their terms are
+moved to the left-hand side). Samples past the stall blend (``|α| > 0.9
+alpha_stall``) and samples with any invalid signal (or one within the
+differentiation window) are left out. The rates are taken as the aerodynamic
+rates (the air's rotation is neglected). Ordinary least squares with standard
+errors ``s² (XᵀX)⁻¹``: the regressors are measured with noise, so the estimates are
+biased (towards zero for noisy regressors) and the standard errors are optimistic;
+the method is for starting values of output error, as in Klein & Morelli §5.
+"""
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+from scipy.signal import savgol_filter
+
+from ._identify_data import _has, _label, _signal, check_inputs
+from ._identify_params import LINEAR_AERO_NAMES
+from .aircraft import LinearAero
+
+EQUATIONS = {
+    "CL": ("CL0", "CL_alpha", "CL_q", "CL_de"),
+    "CD": ("CD0", "CD_k"),
+    "CY": ("CY_beta", "CY_p", "CY_r", "CY_dr"),
+    "Cl": ("Cl_beta", "Cl_p", "Cl_r", "Cl_da", "Cl_dr"),
+    "Cm": ("Cm0", "Cm_alpha", "Cm_q", "Cm_de"),
+    "Cn": ("Cn_beta", "Cn_p", "Cn_r", "Cn_da", "Cn_dr"),
+}
+_NEEDS = {
+    "CL": ("airspeed", "alpha", "beta", "q", "ax", "az"),
+    "CD": ("airspeed", "alpha", "beta", "ax", "az"),
+    "CY": ("airspeed", "alpha", "beta", "p", "r", "ay"),
+    "Cl": ("airspeed", "alpha", "beta", "p", "q", "r", "ax", "ay", "az"),
+    "Cm": ("airspeed", "alpha", "beta", "p", "q", "r", "ax", "ay", "az"),
+    "Cn": ("airspeed", "alpha", "beta", "p", "q", "r", "ax", "ay", "az"),
+}
+DIFFERENTIATION_WINDOW = 0.2  # s, Savitzky–Golay window for the angular accelerations
+
+
+def _derivative(x, dt, window):
+    return savgol_filter(x, window, 2, deriv=1, delta=dt, mode="interp")
+
+
+def _log_coefficients(model, log, k, equations, wind):
+    """Measured coefficients and regressors of one log (dict of arrays) and the valid mask."""
+    aircraft = model.aircraft
+    check_inputs(log, k, aircraft)
+    needed = sorted({s for e in equations for s in _NEEDS[e]})
+    missing = [s for s in needed if not _has(log, s)]
+    if not (_has(log, "altitude") or _has(log, "down")):
+        missing.append("altitude")
+    if missing:
+        raise ValueError(
+            f"identify (equation error): {_label(log, k)} has no {', '.join(map(repr, missing))}; "
+            f"the equations {', '.join(equations)} need {', '.join(needed)} and altitude (or "
+            "down). Fit fewer parameters, or use method='output_error'."
+        )
+    time = np.asarray(log.time, float)
+    dt = float(np.median(np.diff(time)))
+    window = max(5, int(round(DIFFERENTIATION_WINDOW / dt)) | 1)
+    if window > time.size:
+        raise ValueError(
+            f"identify (equation error): {_label(log, k)} is too short ({time.size} samples) "
+            f"for the {window}-sample differentiation window."
+        )
+    sig, valid = {}, np.ones(time.size, bool)
+    for s in needed:
+        sig[s], m = _signal(log, s)
+        valid &= m
+    if _has(log, "altitude"):
+        altitude, m = _signal(log, "altitude")
+    else:
+        down, m = _signal(log, "down")
+        altitude = -down
+    valid &= m
+    for name in ("elevator", "aileron", "rudder", "throttle"):
+        if log.has(name):
+            sig[name] = np.asarray(log[name], float)
+            valid &= np.asarray(log.mask[name], bool)
+        else:
+            sig[name] = np.zeros(time.size)
+    rates = np.stack([sig.get(s, np.zeros(time.size)) for s in ("p", "q", "r")], axis=1)
+    if any(e in ("Cl", "Cm", "Cn") for e in equations):
+        # A derivative is only as valid as every sample in its window.
+        near_bad = np.convolve((~valid).astype(float), np.ones(window), mode="same") > 0
+        valid &= ~near_bad
+        omega_dot = np.stack([_derivative(rates[:, j], dt, window) for j in range(3)], axis=1)
+    else:
+        omega_dot = np.zeros_like(rates)
+
+    v, alpha, beta = sig["airspeed"], sig["alpha"], sig["beta"]
+    safe_v = np.where(valid & (v > 0), v, 1.0)
+    density = np.asarray(jax.vmap(lambda h: model.atmosphere(h).density)(jnp.asarray(altitude)))
+    qs = 0.5 * density * safe_v**2 * float(aircraft.reference_area)
+    thrust = np.asarray(
+        jax.vmap(lambda th, vv, rho: aircraft.thrust(th, vv, rho))(
+            jnp.asarray(sig["throttle"]), jnp.asarray(safe_v), jnp.asarray(density)
+        )
+    )
+    mass = float(aircraft.mass)
+    acc = np.stack([sig.get(s, np.zeros(time.size)) for s in ("ax", "ay", "az")], axis=1)
+    force_b = mass * acc - np.stack([thrust, 0 * thrust, 0 * thrust], axis=1)  # aerodynamic, N
+    c_b = force_b / qs[:, None]
+    ca, sa, cb, sb = np.cos(alpha), np.sin(alpha), np.cos(beta), np.sin(beta)
+    # Rows of M_ĀB = M_BĀᵀ (DESIGN.md §2): Ā components of a body vector.
+    c_xa = ca * cb * c_b[:, 0] + sb * c_b[:, 1] + sa * cb * c_b[:, 2]
+    c_ya = -ca * sb * c_b[:, 0] + cb * c_b[:, 1] - sa * sb * c_b[:, 2]
+    c_za = -sa * c_b[:, 0] + ca * c_b[:, 2]
+    inertia = np.asarray(aircraft.inertia, float)
+    h = np.zeros(3)
+    if aircraft.propulsion is not None:
+        h[0] = float(aircraft.propulsion.angular_momentum)
+    moment_cg = omega_dot @ inertia.T + np.cross(rates, rates @ inertia.T + h)
+    moment_ref = moment_cg + np.cross(np.asarray(aircraft.cg, float), force_b)
+    span, chord = float(aircraft.span), float(aircraft.chord)
+    half = 0.5 / safe_v
+    cl_meas = -c_za
+    out = {
+        "CL": cl_meas,
+        "CD": -c_xa,
+        "CY": c_ya,
+        "Cl": moment_ref[:, 0] / (qs * span),
+        "Cm": moment_ref[:, 1] / (qs * chord),
+        "Cn": moment_ref[:, 2] / (qs * span),
+    }
+    one = np.ones(time.size)
+    p_hat, q_hat, r_hat = (
+        rates[:, 0] * span * half,
+        rates[:, 1] * chord * half,
+        rates[:, 2] * span * half,
+    )
+    de, da, dr = sig["elevator"], sig["aileron"], sig["rudder"]
+    reg = {
+        "CL0": one, "CL_alpha": alpha, "CL_q": q_hat, "CL_de": de,
+        "CD0": one, "CD_k": cl_meas**2,
+        "CY_beta": beta, "CY_p": p_hat, "CY_r": r_hat, "CY_dr": dr,
+        "Cl_beta": beta, "Cl_p": p_hat, "Cl_r": r_hat, "Cl_da": da, "Cl_dr": dr,
+        "Cm0": one, "Cm_alpha": alpha, "Cm_q": q_hat, "Cm_de": de,
+        "Cn_beta": beta, "Cn_p": p_hat, "Cn_r": r_hat, "Cn_da": da, "Cn_dr": dr,
+    }  # fmt: skip
+    aero = aircraft.aero
+    if aero.alpha_stall is not None:
+        valid &= np.abs(alpha) < 0.9 * float(aero.alpha_stall)
+    valid &= v > 0
+    return out, reg, valid, time
+
+
+def equation_error(model, logs, names, wind=None):
+    """Equation-error estimates of the ``LinearAero`` parameters ``names``.
+
+    **Returns:** ``(values, stderr, covariance, noise_std, fits)``: dicts by parameter
+    name; the covariance (len(names) square, block diagonal by equation); the residual
+    standard deviation of each coefficient equation; per log a dict of ``time``,
+    ``measured``, ``predicted``, ``weight`` (n × equations) for the report.
+    """
+    if not isinstance(model.aircraft.aero, LinearAero):
+        raise ValueError(
+            "identify: the equation-error method needs LinearAero aerodynamics; got "
+            f"{type(model.aircraft.aero).__name__} (use method='output_error')."
+        )
+    bad = [n for n in names if n not in LINEAR_AERO_NAMES]
+    if bad:
+        raise ValueError(
+            f"identify: the equation-error method estimates LinearAero coefficients only; "
+            f"{', '.join(map(repr, bad))} cannot be estimated by it (use method='output_error')."
+        )
+    equations = [e for e, terms in EQUATIONS.items() if any(n in terms for n in names)]
+    per_log = [_log_coefficients(model, log, k, equations, wind) for k, log in enumerate(logs)]
+    aero = model.aircraft.aero
+    values, stderr, noise = {}, {}, {}
+    cov = np.zeros((len(names), len(names)))
+    fitted = {e: [] for e in equations}
+    for e in equations:
+        free = [n for n in EQUATIONS[e] if n in names]
+        fixed = [n for n in EQUATIONS[e] if n not in names]
+        ys, xs = [], []
+        for out, reg, valid, _ in per_log:
+            lhs = out[e] - sum(float(getattr(aero, n)) * reg[n] for n in fixed)
+            ys.append(lhs[valid])
+            xs.append(np.stack([reg[n][valid] for n in free], axis=1))
+        y, x = np.concatenate(ys), np.concatenate(xs)
+        if y.size <= len(free):
+            raise ValueError(
+                f"identify (equation error): too few valid samples ({y.size}) for the {e} "
+                f"equation's {len(free)} parameters."
+            )
+        theta, *_ = np.linalg.lstsq(x, y, rcond=None)
+        res = y - x @ theta
+        s2 = float(res @ res) / (y.size - len(free))
+        c = s2 * np.linalg.pinv(x.T @ x)
+        idx = [names.index(n) for n in free]
+        cov[np.ix_(idx, idx)] = c
+        for i, n in enumerate(free):
+            values[n] = float(theta[i])
+            stderr[n] = float(np.sqrt(c[i, i]))
+        noise[e] = float(np.sqrt(s2))
+        for out, reg, valid, _ in per_log:
+            model_e = sum(float(getattr(aero, n)) * reg[n] for n in fixed) + sum(
+                values[n] * reg[n] for n in free
+            )
+            fitted[e].append((out[e], model_e, valid))
+    fits = []
+    for k, (_, _, _, time) in enumerate(per_log):
+        fits.append(
+            dict(
+                time=time,
+                measured=np.stack(
+                    [np.where(fitted[e][k][2], fitted[e][k][0], 0.0) for e in equations], 1
+                ),
+                predicted=np.stack([fitted[e][k][1] for e in equations], 1),
+                weight=np.stack([fitted[e][k][2].astype(float) for e in equations], 1),
+            )
+        )
+    return values, stderr, cov, noise, fits
+
+
+def equation_error_result(model, logs, names, start, wind, dtype):
+    """``identify(..., method="equation_error")``: the regression as an ``IdentificationResult``."""
+    from ._identify_params import substitute
+    from .identify import IdentificationResult
+
+    values, stderr, cov, noise, fits = equation_error(model, logs, names, wind)
+    sd = np.sqrt(np.diag(cov))
+    corr = cov / np.outer(np.where(sd > 0, sd, 1.0), np.where(sd > 0, sd, 1.0))
+    aircraft = substitute(model.aircraft, names, [jnp.asarray(values[n], dtype) for n in names])
+    fitted = eqx.tree_at(lambda m: m.aircraft, model, aircraft)
+    cost = 0.0
+    for f in fits:
+        r = f["weight"] * (f["measured"] - f["predicted"]) / np.asarray(list(noise.values()))
+        cost += 0.5 * float(np.sum(r**2))
+    return IdentificationResult(
+        values={n: values[n] for n in names},
+        stderr={n: stderr[n] for n in names},
+        param_names=tuple(names),
+        covariance=cov,
+        correlation=corr,
+        aircraft=aircraft,
+        model=fitted,
+        wind=wind,
+        start=dict(start),
+        noise_std=noise,
+        cost=cost,
+        iterations=1,
+        rounds=1,
+        success=True,
+        method="equation_error",
+        signals=tuple(noise),
+        fits=fits,
+    )
