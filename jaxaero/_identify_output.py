@@ -53,6 +53,7 @@ class Setup(eqx.Module):
     rtol: float = eqx.field(static=True)
     atol: float = eqx.field(static=True)
     max_steps: int = eqx.field(static=True)
+    dt: float | None = eqx.field(static=True, default=None)
 
 
 def parameters(setup: Setup, theta):
@@ -123,6 +124,8 @@ def predict(setup: Setup, model, wind, data: LogData, offsets):
         rtol=setup.rtol,
         atol=setup.atol,
         max_steps=setup.max_steps,
+        dt0=setup.dt,
+        stepsize_controller=None if setup.dt is None else diffrax.ConstantStepSize(),
     )
     columns = {
         "airspeed": traj.airspeed,

@@ -191,11 +191,12 @@ def identify(
     max_iterations: int = 100,
     noise_rounds: int = 6,
     noise_tol: float = 0.01,
-    tol: float = 1e-6,
+    tol: float = 1e-4,
     rtol: float = 1e-7,
     atol: float = 1e-7,
     learning_rate: float = 0.02,
     max_steps: int | None = None,
+    dt: float | None = None,
     dtype=None,
 ) -> IdentificationResult:
     """Estimate ``params`` of ``model`` from flight logs.
@@ -235,9 +236,14 @@ def identify(
     - ``max_iterations``: solver steps per relaxation round; ``noise_rounds``: most
       relaxation rounds; ``noise_tol``: stop when no σ changes by more than this
       fraction; ``tol``: the solver's relative/absolute tolerance on the normalised
-      parameters and the cost.
+      parameters (each divided by its start magnitude) and the residuals: 1e-4 stops
+      far inside the standard errors of any usable fit.
     - ``rtol``, ``atol``, ``max_steps``: for ``simulate`` (integration tolerances; step
       budget, default four steps per sample and at least 16 384).
+    - ``dt``: a fixed integration step, s, instead of the adaptive controller (e.g. the
+      log's sample interval: one Tsit5 step per sample, exact at the inputs' kinks, as
+      the logged inputs are interpolated linearly between samples; about twice as fast;
+      check the accuracy against the adaptive default for fast modes).
     - ``dtype``: of the data and parameters (default: JAX's default float).
 
     **Returns:** an ``IdentificationResult``.
@@ -265,6 +271,8 @@ def identify(
         raise ValueError(
             f"identify(wind=...) must be a jaxaero.wind field; got {type(wind).__name__}."
         )
+    if dt is not None and not float(dt) > 0:
+        raise ValueError(f"identify: dt (a fixed integration step, s) must be positive; got {dt}.")
     if int(noise_rounds) < 1 or int(max_iterations) < 1:
         raise ValueError("identify: noise_rounds and max_iterations must be at least 1.")
     logs = _as_logs(logs)
@@ -313,11 +321,12 @@ def identify(
         atol=float(atol),
         learning_rate=float(learning_rate),
         max_steps=max_steps,
+        dt=None if dt is None else float(dt),
         dtype=dtype,
     )
 
 
-def _setup(model, logs, names, start, signals, wind, jac, rtol, atol, max_steps, dtype):
+def _setup(model, logs, names, start, signals, wind, jac, rtol, atol, max_steps, dt, dtype):
     data = [log_data(log, k, model.aircraft, signals, dtype) for k, log in enumerate(logs)]
     by_length: dict[int, list[int]] = {}
     for k, d in enumerate(data):
@@ -352,6 +361,7 @@ def _setup(model, logs, names, start, signals, wind, jac, rtol, atol, max_steps,
         rtol=rtol,
         atol=atol,
         max_steps=int(max_steps),
+        dt=dt,
     )
 
 
@@ -413,9 +423,10 @@ def _output_error(
     atol,
     learning_rate,
     max_steps,
+    dt,
     dtype,
 ):
-    setup = _setup(model, logs, names, start, signals, wind, jac, rtol, atol, max_steps, dtype)
+    setup = _setup(model, logs, names, start, signals, wind, jac, rtol, atol, max_steps, dt, dtype)
     x = jnp.zeros(len(names), dtype)
     errors, _ = oe.evaluate(x, setup)
     sigma = _noise_std(setup, errors)

@@ -592,3 +592,95 @@ def test_example_runs_help():
         check=False,
     )
     assert out.returncode == 0 and "identify" in out.stdout
+
+
+# --- slower paths (each compiles its own fit) -------------------------------------------
+
+
+@pytest.mark.slow
+def test_two_logs_add_information(synthetic, draws):
+    """Two logs of the same length (batched under vmap) fitted jointly: twice the data, so
+    standard errors 1/sqrt(2) = 0.71 of one log's (the noise estimates vary by a few %:
+    0.6 ... 0.82), and within 3 of them of the truth. A third, shorter log (a group of
+    its own) is accepted too."""
+    model, ts, signals = synthetic
+    logs = [noisy_log(ts, signals, 100), noisy_log(ts, signals, 101)]
+    res = identify(start_model(model), logs, PARAMS, signals=SIGNALS, estimate_initial_state=True)
+    assert res.success and "initial_alpha_log1" in res.values
+    for name in PARAMS:
+        assert abs(res.values[name] - AEROBATIC[name]) < 3.0 * res.stderr[name], name
+        ratio = res.stderr[name] / draws[0].stderr[name]
+        assert 0.6 < ratio < 0.82, (name, ratio)
+    short = noisy_log(ts, signals, 102).slice(0.0, 11.0)
+    res3 = identify(start_model(model), logs + [short], PARAMS, signals=SIGNALS)
+    assert res3.success and len(res3.fits) == 3 and len(res3.fits[2]["time"]) == len(short)
+    for name in PARAMS:
+        assert abs(res3.values[name] - AEROBATIC[name]) < 3.0 * res3.stderr[name], name
+
+
+@pytest.mark.slow
+def test_reverse_mode_matches_forward(synthetic, draws):
+    """jac="rev" (RecursiveCheckpointAdjoint, jacrev) reaches the same optimum with the same
+    standard errors as forward mode: to 1e-3 stderr and 1e-6 relative (both differentiate
+    the same discretised solve, to rounding)."""
+    model, ts, signals = synthetic
+    res = fit(model, noisy_log(ts, signals, 0), jac="rev")
+    for name in PARAMS:
+        assert abs(res.values[name] - draws[0].values[name]) < 1e-3 * draws[0].stderr[name]
+        assert res.stderr[name] == pytest.approx(draws[0].stderr[name], rel=1e-6)
+
+
+@pytest.mark.slow
+def test_steady_wind_estimated(synthetic):
+    """A flight in a steady 4 m/s north, −3 m/s east wind, whose log holds only air-relative
+    and inertial sensors plus the kinematic velocity: with estimate_wind the wind comes
+    out within 3 standard errors (and within 0.3 m/s), the derivatives within 3 stderr."""
+    model, ts, signals = synthetic
+    wind = ja.wind.Constant([4.0, -3.0, 0.0])
+    alpha, gamma, elevator0 = glide_trim(AEROBATIC)
+    de, da, dr = manoeuvre(ts, elevator0)
+    schedule = Schedule(ts, ja.SixDofInputs(de, da, dr, 0.0 * ts))
+    y0 = model.initial_state(
+        position_ned=(0.0, 0.0, -ALTITUDE),
+        airspeed=AIRSPEED,
+        inclination=gamma,
+        alpha=alpha,
+        wind=wind,
+    )
+    traj = ja.simulate(
+        model, y0, t1=ts[-1], ts=ts, wind=wind, controls=schedule, rtol=1e-10, atol=1e-10
+    )
+    windy = dict(signals)
+    windy.update(
+        airspeed=np.asarray(traj.airspeed),
+        alpha=np.asarray(traj.alpha),
+        beta=np.asarray(traj.beta),
+        p=np.asarray(traj.body_rates[:, 0]),
+        q=np.asarray(traj.body_rates[:, 1]),
+        r=np.asarray(traj.body_rates[:, 2]),
+        roll=np.asarray(traj.euler[:, 2]),
+        pitch=np.asarray(traj.euler[:, 1]),
+        yaw=np.asarray(traj.euler[:, 0]),
+        altitude=np.asarray(traj.altitude),
+    )
+    rng = np.random.default_rng(7)
+    for k, name in enumerate(("v_north", "v_east", "v_down")):
+        windy[name] = np.asarray(traj.velocity_ned[:, k]) + 0.1 * rng.standard_normal(ts.size)
+    for name in ("ax", "ay", "az"):
+        del windy[name]
+    log = noisy_log(ts, windy, 8)
+    signals_fit = SIGNALS[:9] + ("v_north", "v_east", "v_down")
+    res = identify(
+        start_model(model),
+        log,
+        PARAMS,
+        signals=signals_fit,
+        estimate_wind=True,
+        estimate_initial_state=True,
+    )
+    assert res.success
+    for name, true in zip(("wind_north", "wind_east", "wind_down"), (4.0, -3.0, 0.0), strict=True):
+        assert abs(res.values[name] - true) < max(3.0 * res.stderr[name], 1e-3), name
+        assert abs(res.values[name] - true) < 0.3, name
+    for name in PARAMS:
+        assert abs(res.values[name] - AEROBATIC[name]) < 3.0 * res.stderr[name], name
