@@ -6,8 +6,10 @@ navigation-frame NED components (DESIGN.md §3)::
 
     v_wind_n = field(position_n, t)      # (3,), (), -> (3,) m/s
 
-Its gradient and time partial are never written by hand: they come from
-``jax.jacfwd`` / ``jax.jvp`` of this one function (see ``kinematics``).
+Its gradient and time partial come from ``jax.jacfwd`` / ``jax.jvp`` of this
+one function (see ``kinematics``). A field may override ``value_and_jacobian``
+with a closed form of exactly those derivatives when that is cheaper
+(``FrozenTurbulence`` does); sums combine their terms' forms.
 """
 
 import abc
@@ -18,7 +20,7 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 
-from .._custom_types import Scalar, Vec3, VecLike
+from .._custom_types import Mat3, Scalar, Vec3, VecLike
 
 
 class AbstractWindField(eqx.Module):
@@ -34,6 +36,17 @@ class AbstractWindField(eqx.Module):
     @abc.abstractmethod
     def __call__(self, position_n: Vec3, t: Scalar) -> Vec3:
         """Wind (m/s, NED, navigation frame) at ``position_n`` (m, NED) and time ``t`` (s)."""
+
+    def value_and_jacobian(self, position_n: Vec3, t: Scalar) -> tuple[Vec3, Mat3, Vec3]:
+        """The wind, its gradient ``G[i, j] = ∂V_i/∂r_j`` (1/s) and ``∂V/∂t`` (m/s²) at one point.
+
+        The default is ``self(position_n, t)`` and ``jax.jacfwd(self, argnums=(0, 1))``;
+        subclasses may override it with a cheaper closed form of the same derivatives.
+
+        **Returns:** ``(wind_n, gradient_n, partial_t_n)``, shapes (3,), (3, 3), (3,).
+        """
+        gradient, partial_t = jax.jacfwd(self, argnums=(0, 1))(position_n, t)
+        return self(position_n, t), gradient, partial_t
 
     def __add__(self, other: "AbstractWindField") -> "Sum":
         if not isinstance(other, AbstractWindField):
@@ -53,6 +66,13 @@ class Sum(AbstractWindField):
         for field in self.fields[1:]:
             total = total + field(position_n, t)
         return total
+
+    def value_and_jacobian(self, position_n: Vec3, t: Scalar) -> tuple[Vec3, Mat3, Vec3]:
+        wind, gradient, partial_t = self.fields[0].value_and_jacobian(position_n, t)
+        for field in self.fields[1:]:
+            w, g, p = field.value_and_jacobian(position_n, t)
+            wind, gradient, partial_t = wind + w, gradient + g, partial_t + p
+        return wind, gradient, partial_t
 
 
 class Calm(AbstractWindField):

@@ -3,7 +3,8 @@
 This is the one place where wind derivatives are formed. Everything comes
 from automatic differentiation of the field function itself (P 9–15, 25):
 
-- ``G_N = ∂V_W,N/∂r_N`` and ``∂V_W,N/∂t`` by ``jax.jacfwd``;
+- ``G_N = ∂V_W,N/∂r_N`` and ``∂V_W,N/∂t`` by ``jax.jacfwd`` (through the field's
+  ``value_and_jacobian``, which may give the same derivatives in closed form);
 - the total derivative relative to the local frame ``O``, in ``O`` components,
   ``(dV_W/dt)^O_O = M_ON (∂V_W,N/∂t + G_N M_NO V_K,O) − ω^EO_O × V_W,O``
   (flat Earth: ``M_ON = I``, ``ω^EO = 0``, giving P 15);
@@ -72,12 +73,14 @@ def path_kinematics(
     ``V_A`` and the path's kinematic velocity is ``V_K = V_A + V_W`` (P 1).
     """
     t = jnp.asarray(t, position_n.dtype)
-    wind_n = field(position_n, t)
+    if gradient:
+        wind_n, gradient_n, partial_t_n = field.value_and_jacobian(position_n, t)
+    else:
+        wind_n = field(position_n, t)
     if air_relative:
         velocity_o = velocity_o + dcm_o_n @ wind_n
     velocity_n = dcm_o_n.T @ velocity_o
     if gradient:
-        gradient_n, partial_t_n = jax.jacfwd(field, argnums=(0, 1))(position_n, t)
         rate_n = partial_t_n + gradient_n @ velocity_n
         rotation_n = half_curl(gradient_n)
         rotation_o = dcm_o_n @ rotation_n
