@@ -24,7 +24,8 @@ second-call wall time, final cost, and the error against the truth (max |error| 
 and max relative error). Target: converged in under 30 s including compilation on a
 2-core machine.
 
-Run: ``python benchmarks/bench_identify.py [--modes fwd rev] [--no-initial-state]``.
+Run: ``python benchmarks/bench_identify.py [--modes fwd rev] [--no-initial-state]
+[--dt 0.02]`` (``--dt``: a fixed integration step instead of the adaptive default).
 """
 
 import argparse
@@ -93,11 +94,11 @@ def inputs(t):
     return de, da, dr
 
 
-def make_log():
+def make_log(duration=60.0):
     aircraft = ja.aircraft.aerobatic()
     model = ja.SixDofSequential(aircraft)
     trim = ja.trim(model, airspeed=60.0, altitude=1000.0)
-    ts = np.arange(0.0, 60.0 + 1e-9, 1.0 / 50.0)
+    ts = np.arange(0.0, duration + 1e-9, 1.0 / 50.0)
     de, da, dr = inputs(ts)
     u = trim.inputs
     schedule = Schedule(
@@ -151,9 +152,18 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--modes", nargs="+", default=["fwd", "rev"], choices=["fwd", "rev"])
     parser.add_argument("--no-initial-state", action="store_true")
+    parser.add_argument(
+        "--duration",
+        type=float,
+        default=60.0,
+        help="log length, s (default 60; the inputs repeat every 15 s)",
+    )
+    parser.add_argument(
+        "--dt", type=float, default=None, help="fixed integration step, s (default adaptive)"
+    )
     args = parser.parse_args()
     t0 = time.perf_counter()
-    model, ts, signals = make_log()
+    model, ts, signals = make_log(args.duration)
     print(f"log: {ts.size} samples over {ts[-1]:.0f} s, made in {time.perf_counter() - t0:.1f} s")
     truth = {n: float(getattr(model.aircraft.aero, n)) for n in PARAMS}
     start = jax.tree.map(lambda x: x, model)
@@ -184,6 +194,7 @@ def main():
                 signals=SIGNALS,
                 estimate_initial_state=not args.no_initial_state,
                 jac=mode,
+                dt=args.dt,
             )
             times.append(time.perf_counter() - t1)
             results.append(res)

@@ -248,7 +248,8 @@ def fit_command(args) -> int:
     """Run ``jaxaero fit``: print the report; returns the exit status (0: success).
 
     On a configuration or data error it prints one line ``jaxaero fit: <reason>`` to
-    standard error and returns 2 (1 if the fit ran but did not converge).
+    standard error and returns 1; a fit that ran but did not converge prints its report,
+    says so on standard error and returns 1 too.
     """
     try:
         out = None if getattr(args, "out", None) is None else Path(args.out)
@@ -259,7 +260,7 @@ def fit_command(args) -> int:
     except (ValueError, OSError, KeyError) as e:
         message = " ".join(str(e).split())
         print(f"jaxaero fit: {message}", file=sys.stderr)
-        return 2
+        return 1
     print(text)
     if out is not None:
         (out / "report.txt").write_text(text + "\n")
@@ -267,4 +268,11 @@ def fit_command(args) -> int:
             n: {"value": result.values[n], "stderr": result.stderr[n]} for n in result.param_names
         }
         (out / "estimates.json").write_text(json.dumps(estimates, indent=2) + "\n")
-    return 0 if result.success else 1
+    if not result.success:
+        print(
+            "jaxaero fit: the fit did not converge (see the report); try other start values, "
+            'initial = "equation_error", or fewer params.',
+            file=sys.stderr,
+        )
+        return 1
+    return 0

@@ -180,14 +180,34 @@ def residuals(x, setup: Setup, sigma):
     return jnp.concatenate(out)
 
 
+_REV_BATCH = 64  # residuals per batched backward pass (bounds the memory of jac="rev")
+
+
 def _value_and_jacobian(x, setup: Setup, sigma, jac: str):
-    """The residuals and ``∂r/∂x`` (n_residuals, n_params), by forward or reverse mode."""
+    """The residuals and ``∂r/∂x`` (n_residuals, n_params), by forward or reverse mode.
+
+    Forward mode costs one tangent integration per parameter; reverse mode one backward
+    pass per residual (n_samples × n_signals of them, batched ``_REV_BATCH`` at a time
+    to bound memory), so it only pays for short logs with many parameters.
+    """
 
     def fn(x):
-        r = residuals(x, setup, sigma)
+        return residuals(x, setup, sigma)
+
+    if jac == "rev":
+        r, vjp = jax.vjp(fn, x)
+        rows = jax.lax.map(
+            lambda i: vjp(jax.nn.one_hot(i, r.size, dtype=r.dtype))[0],
+            jnp.arange(r.size),
+            batch_size=_REV_BATCH,
+        )
+        return r, rows
+
+    def fn_aux(x):
+        r = fn(x)
         return r, r
 
-    j, r = (jax.jacrev if jac == "rev" else jax.jacfwd)(fn, has_aux=True)(x)
+    j, r = jax.jacfwd(fn_aux, has_aux=True)(x)
     return r, j
 
 

@@ -230,9 +230,11 @@ def identify(
       ``optimistix.least_squares``) or ``"optax"`` (Adam, ``max_iterations`` steps per
       round at ``learning_rate`` in normalised parameters: each parameter is divided by
       the magnitude of its start value).
-    - ``jac``: ``"fwd"`` (forward mode through the ODE solve, ``diffrax.ForwardMode``;
-      cheapest for few parameters) or ``"rev"`` (reverse mode,
-      ``RecursiveCheckpointAdjoint``).
+    - ``jac``: ``"fwd"`` (forward mode through the ODE solve, ``diffrax.ForwardMode``:
+      one tangent integration per parameter — the right choice for least squares) or
+      ``"rev"`` (reverse mode, ``RecursiveCheckpointAdjoint``: one backward pass per
+      *residual*, i.e. per sample and signal, batched; only for short logs). With
+      ``optimizer="optax"`` only the gradient is needed, one backward pass with ``"rev"``.
     - ``max_iterations``: solver steps per relaxation round; ``noise_rounds``: most
       relaxation rounds; ``noise_tol``: stop when no σ changes by more than this
       fraction; ``tol``: the solver's relative/absolute tolerance on the normalised

@@ -684,3 +684,21 @@ def test_steady_wind_estimated(synthetic):
         assert abs(res.values[name] - true) < 0.3, name
     for name in PARAMS:
         assert abs(res.values[name] - AEROBATIC[name]) < 3.0 * res.stderr[name], name
+
+
+@pytest.mark.slow
+def test_optax_path_descends(synthetic):
+    """optimizer="optax" (Adam on the normalised parameters, 300 steps per noise round):
+    a first-order method, slow along the ill-conditioned lift directions (measured: lift
+    derivatives 2.5 stderr short of the LM optimum, the rest within 0.6), so the check is
+    that it gets most of the way: every estimate within 4 LM standard errors of the
+    Levenberg–Marquardt optimum of the same problem, from 20 % off (≈ 5–300 stderr)."""
+    model, ts, signals = synthetic
+    log = noisy_log(ts, signals, 0)
+    lm = identify(start_model(model), log, PARAMS, signals=SIGNALS)
+    adam = identify(
+        start_model(model), log, PARAMS, signals=SIGNALS, optimizer="optax", max_iterations=300
+    )
+    assert adam.method == "output_error (optax)" and adam.iterations >= 300
+    for name in PARAMS:
+        assert abs(adam.values[name] - lm.values[name]) < 4.0 * lm.stderr[name], name
