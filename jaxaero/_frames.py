@@ -237,8 +237,8 @@ def quat_from_euler(yaw: Scalar, pitch: Scalar, roll: Scalar) -> Quat:
 
 def dcm_b_abar(alpha: Scalar, beta: Scalar) -> Mat3:
     """``M_BĀ(α, β)``: Ā-components to body components; ``q_ĀB = q_z(−β) ⊗ q_y(α)``."""
-    ca, sa = jnp.cos(alpha), jnp.sin(alpha)
-    cb, sb = jnp.cos(beta), jnp.sin(beta)
+    sa, ca = sincos(alpha)
+    sb, cb = sincos(beta)
     z = jnp.zeros_like(ca)
     return jnp.stack(
         [

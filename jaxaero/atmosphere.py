@@ -73,12 +73,16 @@ class US76(eqx.Module):
     def __call__(self, altitude: Scalar) -> AtmosphereState:
         h = geopotential_altitude(jnp.asarray(altitude))
         dtype = h.dtype
-        h_base = jnp.asarray(_H_BASE, dtype)
-        index = jnp.clip(jnp.searchsorted(h_base, h, side="right") - 1, 0, len(_H_BASE) - 1)
-        hb = h_base[index]
-        lapse = jnp.asarray(_LAPSE, dtype)[index]
-        tb = jnp.asarray(_T_BASE, dtype)[index]
-        pb = jnp.asarray(_P_BASE, dtype)[index]
+
+        def layer(values):
+            # The layer's constant, by comparisons and selects: the same numbers as a
+            # searchsorted + gather, several times cheaper in large batches on CPU.
+            out = jnp.asarray(values[0], dtype)
+            for base, value in zip(_H_BASE[1:], values[1:], strict=True):
+                out = jnp.where(h >= base, jnp.asarray(value, dtype), out)
+            return out
+
+        hb, lapse, tb, pb = layer(_H_BASE), layer(_LAPSE), layer(_T_BASE), layer(_P_BASE)
         dh = h - hb
         temperature = tb + lapse * dh
         isothermal = lapse == 0.0

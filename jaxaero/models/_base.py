@@ -15,7 +15,7 @@ import numpy as np
 
 from .._checks import concrete
 from .._custom_types import Array, Mat3, Scalar, Vec3
-from .._frames import velocity_angles
+from .._frames import sincos, velocity_angles
 from ..aircraft import Aircraft
 from ..atmosphere import US76, AtmosphereState
 from ..earth import AbstractEarth, FlatEarth
@@ -94,8 +94,9 @@ def air_data(model: AbstractModel, position: Vec3, airspeed: Scalar):
 
 def thrust_abar(thrust: Scalar, alpha: Scalar, beta: Scalar) -> Vec3:
     """Thrust along body x in Ā components, ``T M_ĀB e_x``."""
-    ca = jnp.cos(alpha)
-    return thrust * jnp.stack([ca * jnp.cos(beta), -ca * jnp.sin(beta), -jnp.sin(alpha)])
+    sa, ca = sincos(alpha)
+    sb, cb = sincos(beta)
+    return thrust * jnp.stack([ca * cb, -ca * sb, -sa])
 
 
 def translational(

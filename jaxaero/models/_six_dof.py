@@ -16,6 +16,7 @@ from .._frames import (
     quat_mul,
     quat_y,
     quat_z,
+    sincos,
 )
 from ..aircraft import Aircraft
 from ..aircraft._aero import AeroInput
@@ -289,9 +290,10 @@ class SixDofSequential(_SixDofCommon):
         dv, omega_y, omega_z = flight_path_rates(tr.accel_abar, state.airspeed)
         omega_ob_a = dcm_b_a.T @ omega_ob_b
         pitch_gap = omega_ob_a[1] - omega_y
-        alpha_dot = pitch_gap / jnp.cos(state.beta)
+        sin_beta, cos_beta = sincos(state.beta)
+        alpha_dot = pitch_gap / cos_beta
         beta_dot = -(omega_ob_a[2] - omega_z)
-        omega_x = omega_ob_a[0] - jnp.tan(state.beta) * pitch_gap
+        omega_x = omega_ob_a[0] - sin_beta / cos_beta * pitch_gap
         omega_o_abar = jnp.stack([omega_x, omega_y, omega_z])
         return SixDofState(
             position=self.earth.position_derivative(state.position, tr.velocity_o),
