@@ -6,6 +6,7 @@ import diffrax
 import equinox as eqx
 import jax
 import jax.numpy as jnp
+import numpy as np
 from jax.flatten_util import ravel_pytree
 
 from ._checks import concrete
@@ -168,9 +169,14 @@ def simulate(
     dtype = jnp.result_type(*jax.tree.leaves(y0))
     t0 = jnp.asarray(t0, dtype)
     t1 = jnp.asarray(t1, dtype)
+    ends_only = ts is None
     ts = jnp.stack([t0, t1]) if ts is None else jnp.asarray(ts, dtype)
     if ts.ndim != 1:
         raise ValueError(f"simulate: ts must be a 1-D array of save times; got shape {ts.shape}.")
+    if not ends_only:
+        ends = concrete(jnp.stack([t0, t1]))
+        ts_c = concrete(ts)
+        ends_only = ends is not None and ts_c is not None and np.array_equal(ts_c, ends)
     return _simulate(
         model,
         y0,
@@ -187,6 +193,7 @@ def simulate(
         diffrax.RecursiveCheckpointAdjoint() if adjoint is None else adjoint,
         throw,
         stepsize_controller,
+        ends_only,
     )
 
 
@@ -207,6 +214,7 @@ def _simulate(
     adjoint,
     throw,
     stepsize_controller,
+    ends_only,
 ):
     t1 = eqx.error_if(t1, ~(t1 > t0), "simulate: t1 must be greater than t0.")
     y0 = model.check_state(y0)
@@ -244,14 +252,21 @@ def _simulate(
         t1,
         dt0,
         y0_flat,
-        saveat=diffrax.SaveAt(ts=ts),
+        # Saving only the ends (ts = [t0, t1], the default) needs no interpolation loop in
+        # every step; a flight that did not reach t1 is then marked as SaveAt(ts) marks it.
+        saveat=diffrax.SaveAt(t0=True, t1=True) if ends_only else diffrax.SaveAt(ts=ts),
         stepsize_controller=stepsize_controller,
         max_steps=max_steps,
         adjoint=adjoint,
         throw=throw,
         event=event,
     )
-    ys = jax.vmap(unravel)(sol.ys)
+    sol_ts, sol_ys = sol.ts, sol.ys
+    if ends_only:
+        reached = sol.result == diffrax.RESULTS.successful
+        sol_ts = jnp.stack([sol_ts[0], jnp.where(reached, sol_ts[1], jnp.inf)])
+        sol_ys = jnp.stack([sol_ys[0], jnp.where(reached, sol_ys[1], jnp.inf)])
+    ys = jax.vmap(unravel)(sol_ys)
     if throw and event is not None:
         ys = eqx.error_if(
             ys,
@@ -260,9 +275,9 @@ def _simulate(
             "SixDofSequential: |beta| >= max_sideslip or airspeed <= min_airspeed). Use "
             "SixDofReference for such flight, or throw=False to keep the partial trajectory.",
         )
-    outputs = jax.vmap(lambda t, y: model.outputs(t, y, wind, controls))(sol.ts, ys)
+    outputs = jax.vmap(lambda t, y: model.outputs(t, y, wind, controls))(sol_ts, ys)
     return Trajectory(
-        ts=sol.ts,
+        ts=sol_ts,
         state=ys,
         result=sol.result,
         stats={k: sol.stats[k] for k in ("num_steps", "num_accepted_steps", "num_rejected_steps")},
