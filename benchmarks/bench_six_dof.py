@@ -23,8 +23,12 @@ wavelengths from 67 km down to 168 m ≈ 18 spans, ``--modes`` modes, default 32
 advected with the mean wind).
 
 **jaxaero runs.** For N wind fields, ONE ``jax.vmap`` of a jitted
-``jaxaero.simulate`` (Tsit5, PID controller, ``throw=False``, saving t = 0 and
-60 s). The batch is split over one XLA host device per core
+``jaxaero.simulate`` (Tsit5, ``throw=False``, saving t = 0 and 60 s) with a PI
+step-size controller, ``diffrax.PIDController(pcoeff=0.2, icoeff=0.4)`` with the
+schedule's breakpoints as jump times (``--controller i`` gives simulate's default,
+the integral controller pcoeff = 0, icoeff = 1: on this flight it rejects a quarter
+of its steps, and at the same tolerance takes ~8 % more steps for a ~5x larger
+final-position error). The batch is split over one XLA host device per core
 (``--xla_force_host_platform_device_count``, ``jax.shard_map``), so that both
 jaxaero and JSBSim use all cores. Printed: compile time, run time,
 flights/s, mean and max steps, success count.
@@ -32,7 +36,7 @@ flights/s, mean and max steps, success count.
 **Tolerance.** The accuracy needed is stated as a requirement: final position
 within ``--accuracy`` metres (default 1 m over the ~9.1 km flown, about 1e-4
 relative; turbulence disperses the final positions by tens of metres). The
-final-position error of each tolerance in ``1e-3 … 1e-6`` is measured against
+final-position error of each tolerance in ``1e-3, 3e-4, 1e-4 … 1e-6`` is measured against
 rtol = atol = 1e-10 for a few fields, and the loosest tolerance meeting the
 requirement (for float64 and, separately, for float32) is used for the
 throughput runs.
@@ -125,7 +129,19 @@ def parse_args(argv=None):
     p.add_argument("--accuracy", type=float, default=1.0, help="final-position error, m")
     p.add_argument("--jsbsim-flights", type=int, default=None, help="JSBSim flights (wind)")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument(
+        "--controller",
+        choices=("pi", "i"),
+        default="pi",
+        help="step-size control: PI (pcoeff 0.2, icoeff 0.4; default) or simulate's default "
+        "integral controller",
+    )
     return p.parse_args(argv)
+
+
+#: (pcoeff, icoeff) of the step-size controller, set from --controller in main().
+CONTROLLER = {"pi": (0.2, 0.4), "i": (0.0, 1.0)}
+_GAINS = list(CONTROLLER["pi"])
 
 
 # ============================================================================================
@@ -289,6 +305,7 @@ def jsbsim_benchmark(wind_params, n_bare, ncores):
 # jaxaero
 # ============================================================================================
 
+import diffrax  # noqa: E402
 import equinox as eqx  # noqa: E402
 import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
@@ -457,16 +474,24 @@ def timed_run(compiled, *args, repeats=1, warm=False):
 
 
 def final_outputs(model, y0, controls, wind, tol, max_steps=16384):
+    pcoeff, icoeff = _GAINS
+    dtype = jax.tree.leaves(y0)[0].dtype
+    controller = diffrax.PIDController(
+        rtol=tol,
+        atol=tol,
+        pcoeff=pcoeff,
+        icoeff=icoeff,
+        jump_ts=jnp.asarray(controls.times, dtype),
+    )
     tr = ja.simulate(
         model,
         y0,
         t1=T_FINAL,
         wind=wind,
         controls=controls,
-        rtol=tol,
-        atol=tol,
         throw=False,
         max_steps=max_steps,
+        stepsize_controller=controller,
     )
     return dict(
         position=tr.position_ned[-1],
@@ -783,7 +808,10 @@ def main(argv=None):
 
     sizes = [200] if quick else [1000, 10000]
     n_acc = 2 if quick else 8
-    tolerances = [1e-4] if quick else [1e-3, 1e-4, 1e-5, 1e-6]
+    _GAINS[:] = CONTROLLER[args.controller]
+    print(f"step-size controller: PIDController(pcoeff={_GAINS[0]}, icoeff={_GAINS[1]})")
+    results["controller"] = dict(pcoeff=_GAINS[0], icoeff=_GAINS[1])
+    tolerances = [3e-4, 1e-4] if quick else [1e-3, 3e-4, 1e-4, 1e-5, 1e-6]
     n_vf = 1000 if quick else 10000
     big_winds = wind_batch(max(sizes + [n_vf]), args.seed, args.modes)
     n_jsb = args.jsbsim_flights or (4 if quick else 40)
