@@ -39,9 +39,9 @@ import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 
 import jaxaero as ja  # noqa: E402
+from jaxaero import identify  # noqa: E402
 from jaxaero._identify_output import specific_force  # noqa: E402
 from jaxaero.controls import Schedule  # noqa: E402
-from jaxaero.identify import identify  # noqa: E402
 from jaxaero.io import FlightLog  # noqa: E402
 
 LONGITUDINAL = [

@@ -60,9 +60,7 @@ def _args():
 
 
 ARGS = _args()
-os.environ.setdefault(
-    "XLA_FLAGS", f"--xla_force_host_platform_device_count={ARGS.devices}"
-)
+os.environ.setdefault("XLA_FLAGS", f"--xla_force_host_platform_device_count={ARGS.devices}")
 
 import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402

@@ -8,6 +8,8 @@ from . import controls as controls
 from . import plotting as plotting
 from . import sampling as sampling
 from . import wind as wind
+from ._identify import IdentificationResult as IdentificationResult
+from ._identify import identify as identify
 from ._sweep import OUTCOMES as OUTCOMES
 from ._sweep import SweepResult as SweepResult
 from ._sweep import gate_miss as gate_miss

@@ -187,7 +187,7 @@ def _read_logs(config, base: Path):
 
 def run_config(path) -> "tuple[object, dict]":
     """Read and run a fit configuration; returns the ``IdentificationResult`` and the config."""
-    from .identify import JACOBIANS, METHODS, OPTIMIZERS, identify
+    from ._identify import JACOBIANS, METHODS, OPTIMIZERS, identify
     from .models import SixDofReference, SixDofSequential
     from .wind import Constant
 

@@ -234,8 +234,8 @@ def equation_error(model, logs, names, wind=None):
 
 def equation_error_result(model, logs, names, start, wind, dtype):
     """``identify(..., method="equation_error")``: the regression as an ``IdentificationResult``."""
+    from ._identify import IdentificationResult
     from ._identify_params import substitute
-    from .identify import IdentificationResult
 
     values, stderr, cov, noise, fits = equation_error(model, logs, names, wind)
     sd = np.sqrt(np.diag(cov))

@@ -245,13 +245,10 @@ def main(argv=None) -> int:
     sub = parser.add_subparsers(dest="command", metavar="{sweep,simulate,fit}")
     _sweep_parser(sub)
     _simulate_parser(sub)
-    try:
-        from ._fit_cli import add_fit_parser, fit_command
-    except ImportError:  # pragma: no cover - the fit command is optional while it is built
-        pass
-    else:
-        add_fit_parser(sub)
-        sub.choices["fit"].set_defaults(func=fit_command)
+    from ._fit_cli import add_fit_parser, fit_command
+
+    add_fit_parser(sub)
+    sub.choices["fit"].set_defaults(func=fit_command)
     args = parser.parse_args(argv)
     if args.command is None:
         parser.print_help()

@@ -30,9 +30,9 @@ import numpy as np
 import pytest
 
 import jaxaero as ja
+from jaxaero import IdentificationResult, identify
 from jaxaero.aircraft import AeroInput, Aircraft, LinearAero
 from jaxaero.controls import Schedule
-from jaxaero.identify import IdentificationResult, identify
 from jaxaero.io import FlightLog
 
 RATE = 25.0  # Hz
