@@ -40,8 +40,14 @@ in float32.
 
 By default the batch is sharded over ``--devices`` XLA host devices (one per
 core: ``--xla_force_host_platform_device_count``), which is still one vmap of
-one jitted simulate; ``--devices 1`` gives one XLA device (XLA then uses its
-own intra-op threads). The diagnostics section measures both. JAX's CPU
+one jitted simulate, placed with ``jax.shard_map`` so that each device runs its
+own solver loop over its part of the batch (as in the 6-DoF benchmark). Under
+plain ``jit(vmap)`` with sharded inputs the SPMD partitioner keeps one loop for
+the whole batch: every iteration of diffrax's while loops (steps, saving,
+jump-time search) then ends in a cross-device all-reduce of the loop condition,
+and the devices wait for each other (and for the slowest lane of the whole
+batch) at each one; the diagnostics measure that variant too. ``--devices 1``
+gives one XLA device (XLA then uses its own intra-op threads). JAX's CPU
 dispatch is made synchronous (``jax_cpu_enable_async_dispatch=False``;
 ``--async-dispatch`` keeps the default): that speeds up the scipy baseline's
 one-small-call-per-evaluation path and changes nothing for the batched solves.
@@ -300,8 +306,21 @@ def shard(tree, n: int, enabled: bool = True):
 
 
 def make_fly(
-    model, y0, controls, *, rtol, atol, ts=TS, stepsize_controller=None, dt0=None, max_steps=16384
+    model,
+    y0,
+    controls,
+    *,
+    rtol,
+    atol,
+    ts=TS,
+    stepsize_controller=None,
+    dt0=None,
+    max_steps=16384,
+    devices=1,
 ):
+    """``jit(vmap(simulate))`` over wind fields; with ``devices > 1`` inside ``shard_map`` over
+    the host devices (one independent solver loop per device, no cross-device traffic)."""
+
     def one(wind):
         tr = ja.simulate(
             model,
@@ -324,6 +343,11 @@ def make_fly(
             success=tr.success,
         )
 
+    if devices > 1:
+        spec = PartitionSpec("batch")
+        return jax.jit(
+            jax.shard_map(jax.vmap(one), mesh=MESH, in_specs=spec, out_specs=spec, check_vma=False)
+        )
     return jax.jit(jax.vmap(one))
 
 
@@ -494,7 +518,16 @@ COMPILED = {}  # (family, dtype, N, label) -> (compiled program, its input), for
 
 
 def run_config(
-    family, dtype_name, n, winds64_all, *, fly_kwargs=None, sharded=True, label=None, chunk=None
+    family,
+    dtype_name,
+    n,
+    winds64_all,
+    *,
+    fly_kwargs=None,
+    sharded=True,
+    label=None,
+    chunk=None,
+    shard_map=True,
 ):
     dtype = DTYPES[dtype_name]
     model, controls, y0 = (cast_floats(x, dtype) for x in (MODEL, CONTROLS, Y0))
@@ -503,7 +536,7 @@ def run_config(
     kw = dict(rtol=ARGS.rtol, atol=ARGS.atol)
     kw.update(fly_kwargs or {})
     if chunk is None:
-        fly = make_fly(model, y0, controls, **kw)
+        fly = make_fly(model, y0, controls, devices=devices if shard_map else 1, **kw)
     else:
         fly = make_fly_chunked(model, y0, controls, chunk=chunk, devices=devices, **kw)
     compiled, t_compile = compile_timed(fly, winds)
@@ -825,6 +858,7 @@ def main():
                 None,
             ),
             ("one XLA device (batch not sharded)", {}, False, None),
+            ("jit(vmap) SPMD-partitioned, no shard_map", {}, "spmd", None),
             ("rtol = atol = 1e-4", dict(rtol=1e-4, atol=1e-4), True, None),
             ("rtol = atol = 1e-8", dict(rtol=1e-8, atol=1e-8), True, None),
             (
@@ -848,9 +882,10 @@ def main():
                 n,
                 winds64,
                 fly_kwargs=kw,
-                sharded=sharded,
+                sharded=bool(sharded),
                 label=label,
                 chunk=chunk,
+                shard_map=sharded != "spmd",
             )
             if sharded:
                 row.update(
