@@ -18,9 +18,20 @@ For each model and N the script prints:
   chunking, no host transfers and no file;
 - **sweep**: ``jaxaero.sweep`` with ``chunk_size`` (default 2 000), writing
   the NetCDF result file (chunk files, then the gathered file);
-- flights per second of each (compilation excluded: both are compiled on a
+- **raw in chunks**: the same raw function called on chunks of ``chunk_size``
+  (inputs prepared beforehand, results left on the devices): it separates the
+  sweep's own costs (drawing on the host, transfers, gathering, files) from the
+  effect of the batch size on vmapped adaptive solves (a smaller batch wastes
+  fewer lockstep steps, so chunks can be faster than one big vmap);
+- flights per second of each (compilation excluded: each is compiled on a
   first call at the same shapes, then timed) and the sweep's overhead,
-  ``t_sweep / t_raw − 1`` (target < 10 %).
+  ``t_sweep / t_raw − 1`` and ``t_sweep / t_raw_chunks − 1`` (target < 10 %).
+
+The one-shot raw vmap is skipped above N = 20 000: at N = 100 000 on two host
+devices it aborts after 40 s in an XLA CPU collective ("Termination timeout for
+all reduce RendezvousKey ..."; the while loop's stopping test is an all-reduce
+across devices and one device's 50 000-lane step outlasts XLA's rendezvous
+timeout) — one more reason to fly in chunks.
 
 ``--memory`` runs the sweep in fresh processes for N = 10 000 and 100 000
 (same chunk size) and prints each one's peak resident memory
@@ -101,13 +112,16 @@ def raw_runner(scen):
     sharding = NamedSharding(Mesh(np.asarray(jax.devices()), ("s",)), PartitionSpec("s"))
     batched = jax.jit(jax.vmap(fly))
 
-    def inputs(n):
+    def inputs(n, start=0):
         key = jax.random.PRNGKey(kw["key"])
-        params = wind.sample_parameters(key, n)
-        keys = wind.sample_keys(key, n)
+        params = wind.sample_parameters(key, n, start)
+        keys = wind.sample_keys(key, n, start)
         return jax.device_put((params, keys), sharding)
 
     return batched, inputs
+
+
+ONE_SHOT_MAX = 20_000
 
 
 def timed(fn):
@@ -119,10 +133,21 @@ def timed(fn):
 def throughput(model_type: str, n: int, chunk: int):
     scen = build(model_type, n, chunk)
     batched, inputs = raw_runner(scen)
-    x = inputs(n)
-    t_compile_raw, _ = timed(lambda: batched.lower(*x).compile())
-    t_raw, raw = timed(lambda: batched(*x))
-    ok_raw = int(np.sum(np.asarray(raw[3]) == 0))
+    if n <= ONE_SHOT_MAX:
+        x = inputs(n)
+        t_compile_raw, _ = timed(lambda: batched.lower(*x).compile())
+        t_raw, raw = timed(lambda: batched(*x))
+        ok_raw = int(np.sum(np.asarray(raw[3]) == 0))
+    else:
+        t_compile_raw = t_raw = raw = ok_raw = None
+    # The same raw function over chunks of the sweep's size (no host transfer, no file):
+    # isolates the sweep's own overhead from the batch-size effect of vmapped adaptive steps.
+    xc = [inputs(chunk, start) for start in range(0, n, chunk)]
+    t_compile_chunk, _ = timed(lambda: batched(*xc[0]))
+    # One chunk at a time, as the sweep does: several in-flight programs with cross-device
+    # collectives can starve each other of XLA:CPU threads (rendezvous timeouts).
+    t_chunked, chunked = timed(lambda: [jax.block_until_ready(batched(*c)) for c in xc])
+    north = np.concatenate([np.asarray(c[0][:, 0]) for c in chunked])
 
     kw = scen.sweep_kwargs()
     with tempfile.TemporaryDirectory() as tmp:
@@ -137,14 +162,18 @@ def throughput(model_type: str, n: int, chunk: int):
         t_sweep = time.perf_counter() - t
         ok_sweep = int(res.success.sum())
         # The sweep's outcomes are the raw run's (same samples, same arithmetic up to layout).
-        diff = np.nanmax(np.abs(res.dataset["final_north"].values - np.asarray(raw[0][:, 0])))
+        diff = np.nanmax(np.abs(res.dataset["final_north"].values - north))
         size = (Path(tmp) / "r.nc").stat().st_size
         res.dataset.close()
     return dict(
         model=model_type, n=n, chunk=chunk, devices=len(jax.devices()),
         compile_raw_s=t_compile_raw, compile_sweep_s=t_compile_sweep,
-        raw_s=t_raw, sweep_s=t_sweep, raw_per_s=n / t_raw, sweep_per_s=n / t_sweep,
-        overhead=t_sweep / t_raw - 1.0, ok_raw=ok_raw, ok_sweep=ok_sweep,
+        raw_s=t_raw, sweep_s=t_sweep, raw_per_s=n / t_raw if t_raw else None,
+        sweep_per_s=n / t_sweep, compile_chunk_s=t_compile_chunk,
+        chunked_s=t_chunked, chunked_per_s=n / t_chunked,
+        overhead=t_sweep / t_raw - 1.0 if t_raw else None,
+        overhead_chunked=t_sweep / t_chunked - 1.0,
+        ok_raw=ok_raw, ok_sweep=ok_sweep,
         max_final_north_diff_m=float(diff), file_mb=size / 1e6,
     )  # fmt: skip
 
@@ -195,14 +224,24 @@ def main():
     for model_type in ARGS.models:
         for n in ns:
             r = throughput(model_type, n, min(ARGS.chunk_size, n))
-            verdict = "PASS" if r["overhead"] < 0.10 else "FAIL"
+            worst = max(v for v in (r["overhead"], r["overhead_chunked"]) if v is not None)
+            verdict = "PASS" if worst < 0.10 else "FAIL"
+            if r["raw_s"] is None:
+                one_shot = f"raw one-shot vmap skipped (N > {ONE_SHOT_MAX}, see docstring)"
+                vs_raw = ""
+            else:
+                one_shot = (f"raw vmap {r['raw_per_s']:6.0f} flights/s ({r['raw_s']:.1f} s; "
+                            f"compile {r['compile_raw_s']:.1f} s)")  # fmt: skip
+                vs_raw = f"overhead vs raw {100 * r['overhead']:+.1f} %, "
             print(
-                f"{model_type:>10s} N={n:>7d}: raw vmap {r['raw_per_s']:8.0f} flights/s "
-                f"({r['raw_s']:.1f} s; compile {r['compile_raw_s']:.1f} s), sweep "
-                f"{r['sweep_per_s']:8.0f} flights/s ({r['sweep_s']:.1f} s; compile "
-                f"{r['compile_sweep_s']:.1f} s), overhead {100 * r['overhead']:+.1f} % "
-                f"({verdict}: < 10 %); succeeded {r['ok_sweep']}/{n}; |Δ final north| ≤ "
-                f"{r['max_final_north_diff_m']:.1e} m; file {r['file_mb']:.1f} MB"
+                f"{model_type:>10s} N={n:>7d}: {one_shot}; raw vmap in chunks "
+                f"of {r['chunk']} {r['chunked_per_s']:6.0f}/s ({r['chunked_s']:.1f} s); sweep "
+                f"{r['sweep_per_s']:6.0f}/s ({r['sweep_s']:.1f} s; compile "
+                f"{r['compile_sweep_s']:.1f} s, file {r['file_mb']:.1f} MB)\n"
+                f"{'':>10s} {vs_raw}vs raw in chunks "
+                f"{100 * r['overhead_chunked']:+.1f} % ({verdict}: < 10 %); succeeded "
+                f"{r['ok_sweep']}/{n}; |Δ final north| vs raw in chunks ≤ "
+                f"{r['max_final_north_diff_m']:.1e} m"
             )
 
 

@@ -55,8 +55,10 @@ def sincos(x: Array) -> tuple[Array, Array]:
     XLA's CPU backend evaluates ``jnp.sin``/``jnp.cos`` by a scalar libm call per element
     (about 16 ns in float64, 9 ns in float32, against 1 ns for ``jnp.exp``); this is a
     branch-free Cody–Waite reduction to ``[−π/4, π/4]`` and the Cephes minimax polynomials,
-    which XLA vectorises: both values for about 2 ns an element. Within 1 ulp of NumPy's
-    ``sin``/``cos`` for ``|x| <= SINCOS_EXACT_RANGE`` (1e12 rad; float32: 1e6). Other float
+    which XLA vectorises: both values for about 2 ns an element. For ``|x| <=
+    SINCOS_EXACT_RANGE`` (1e12 rad; float32: 1e6) the absolute error against NumPy's
+    ``sin``/``cos`` is at most machine epsilon (float64: half of it, and ≤ 1 ulp of the
+    result away from its zeros; tests/test_fast_paths.py). Other float
     dtypes use ``jnp.sin``/``jnp.cos``. Derivatives (any order, forward and reverse) are
     exact: ``d sin = cos dx``, ``d cos = −sin dx``.
     """

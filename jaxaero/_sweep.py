@@ -840,17 +840,14 @@ def sweep(
     show = progress if progress is not None else sys.stderr.isatty()
     bar = _progress_bar(n, show and writer)
     bar.update(int(sum(min(chunk, n - i * chunk) for i in range(num_chunks) if done[i])))
-    write_error = None
-    for i in range(num_chunks):
+    single = jax.process_count() == 1
+
+    def finish(i: int, outputs):
+        """Bring one flown chunk to the host, write it, report it."""
         start = i * chunk
         count = min(chunk, n - start)
-        if done[i]:
-            if in_memory is not None:
-                in_memory.append(store.read_chunk(i))
-            continue
-        params, keys = _chunk_inputs(wind, key, start, chunk, sharding)
-        params, values, aux = _run_chunk(flight, params, keys)
-        params, values, aux = jax.tree.map(_gather, (params, values, aux))
+        params, values, aux = jax.tree.map(_gather, outputs)
+        write_error = None
         if writer:
             ds = _chunk_dataset(
                 flight, names, outcome_names, start, count, params, values, aux, ts, scales, attrs
@@ -862,7 +859,7 @@ def sweep(
                     write_error = _disk_error(e, store.partial, int(done.sum()), num_chunks)
             else:
                 in_memory.append(ds)
-        if store is not None and jax.process_count() > 1:
+        if store is not None and not single:
             # Every process stops if process 0 could not write (no one waits in a collective).
             failed = _broadcast(np.asarray([write_error is not None], np.int32))[0]
             if failed and write_error is None:
@@ -874,6 +871,28 @@ def sweep(
         bar.update(count)
         if callback is not None:
             callback(i, start + count, n)
+
+    # With one process, chunk i+1 is dispatched (JAX runs it asynchronously) before chunk i
+    # is gathered and written, so the host's work overlaps the devices'. Only one chunk is
+    # ever running (several programs with cross-device collectives in flight at once can
+    # starve each other of XLA:CPU threads). With several processes the gather is itself a
+    # collective, so chunks go strictly one at a time.
+    pending = None
+    for i in range(num_chunks):
+        if done[i]:
+            continue
+        params, keys = _chunk_inputs(wind, key, i * chunk, chunk, sharding)
+        if pending is not None:
+            jax.block_until_ready(pending[1])
+        outputs = _run_chunk(flight, params, keys)
+        if pending is not None:
+            finish(*pending)
+        pending = (i, outputs)
+        if not single:
+            finish(*pending)
+            pending = None
+    if pending is not None:
+        finish(*pending)
     bar.close()
     if not writer:
         return SweepResult(None, None if store is None else store.out)
