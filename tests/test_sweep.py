@@ -115,12 +115,11 @@ def test_statistics(written):
     np.testing.assert_allclose(r.percentiles([50])["min_altitude"], np.median(m[:, 3]))
     center, semi, angle = r.dispersion_ellipse("final_north", "final_east", 0.95)
     pts = m[:, :2]
-    d = pts - center
+    np.testing.assert_allclose(center, pts.mean(axis=0))
     cov = np.cov(pts, rowvar=False)
     # The ellipse boundary point along the major axis has Mahalanobis radius² = χ²₂(0.95).
     p = semi[0] * np.array([np.cos(angle), np.sin(angle)])
     np.testing.assert_allclose(p @ np.linalg.solve(cov, p), 5.991464547, rtol=1e-9)
-    assert d.shape == (12, 2)
     text = r.summary()
     assert "12 flights, 12 succeeded, 0 failed" in text and "min_altitude" in text
 
