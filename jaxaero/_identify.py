@@ -9,7 +9,9 @@ Two methods (Klein & Morelli, *Aircraft System Identification*, AIAA 2006, ch. 5
   automatic differentiation *through the ODE solve*: forward mode with
   ``diffrax.ForwardMode``, or reverse mode with ``RecursiveCheckpointAdjoint``; or
   ``optax`` Adam for large problems). ``w_tj`` is 0 at masked samples. The noise
-  standard deviations σ_j are not known beforehand: they are estimated from the
+  standard deviations σ_j are not known beforehand: the first round weighs each signal
+  by the noise seen in its second differences (no simulation needed; Adam starts from
+  the residuals at the start values instead), then they are estimated from the
   residuals, ``σ_j² = Σ_t w_tj v_tj² / Σ_t w_tj``, and the fit is repeated with the new
   weights until they settle (the relaxation of Maine & Iliff, NASA RP-1168, and Klein &
   Morelli §6.2: the maximum-likelihood estimate with an unknown diagonal noise
@@ -44,7 +46,7 @@ import optax
 import optimistix as optx
 
 from . import _identify_output as oe
-from ._identify_data import check_signals, default_signals, log_data
+from ._identify_data import ANGLES, check_signals, default_signals, log_data
 from ._identify_params import (
     INITIAL_STATE_SCALES,
     WIND_NAMES,
@@ -380,6 +382,37 @@ def _noise_std(setup, errors) -> np.ndarray:
     return np.where(np.isfinite(sigma), np.maximum(sigma, floor), 1e6)
 
 
+def _difference_noise_std(setup) -> np.ndarray:
+    """Noise standard deviation per signal from the measurements alone (floored).
+
+    For white noise of standard deviation σ on a signal that is smooth at the sampling
+    rate, the second difference ``y[i+1] − 2 y[i] + y[i−1]`` has variance 6σ² (the
+    signal's own contribution, ``ÿ dt²``, is orders of magnitude smaller at flight-log
+    rates). Only triples of valid samples count; angles are differenced modulo 2π. This
+    is the weighting of the first output-error round: it needs no simulation, and unlike
+    the residuals at the start values it is not inflated by the start values' misfit.
+    A signal without three consecutive valid samples gets the spread of its values.
+    """
+    is_angle = np.asarray([s in ANGLES for s in setup.signals])
+    num = den = total = count = spread = 0.0
+    for d in setup.groups:
+        m, w = np.asarray(d.measured, float), np.asarray(d.weight, float) > 0
+        d2 = m[:, 2:] - 2.0 * m[:, 1:-1] + m[:, :-2]
+        d2 = np.where(is_angle, np.arctan2(np.sin(d2), np.cos(d2)), d2)
+        ok = w[:, 2:] & w[:, 1:-1] & w[:, :-2]
+        num = num + np.sum(np.where(ok, d2, 0.0) ** 2, axis=(0, 1))
+        den = den + np.sum(ok, axis=(0, 1))
+        total = total + np.sum(np.where(w, np.abs(m), 0.0), axis=(0, 1))
+        count = count + np.sum(w, axis=(0, 1))
+        mean = np.sum(np.where(w, m, 0.0), axis=(0, 1)) / np.maximum(np.sum(w, axis=(0, 1)), 1)
+        spread = spread + np.sum(np.where(w, m - mean, 0.0) ** 2, axis=(0, 1))
+    floor = 1e-9 + 1e-7 * total / np.maximum(count, 1.0)
+    sigma = np.where(
+        den > 0, np.sqrt(num / (6.0 * np.maximum(den, 1.0))), np.sqrt(spread / np.maximum(count, 1))
+    )
+    return np.where(np.isfinite(sigma), np.maximum(sigma, floor), 1.0)
+
+
 def _colored_correction(setup, errors, jac_rows, sigma, m_inv) -> np.ndarray:
     """Morelli & Klein's covariance for coloured residuals, ``M⁻¹ B M⁻¹`` (see module doc).
 
@@ -430,8 +463,13 @@ def _output_error(
 ):
     setup = _setup(model, logs, names, start, signals, wind, jac, rtol, atol, max_steps, dt, dtype)
     x = jnp.zeros(len(names), dtype)
-    errors, _ = oe.evaluate(x, setup)
-    sigma = _noise_std(setup, errors)
+    if optimizer == "optax":
+        errors, _ = oe.evaluate(x, setup)
+        sigma = _noise_std(setup, errors)
+    else:
+        # The least-squares solve returns the misfit at its solution, so this path
+        # compiles one program (the Jacobian's) and needs no separate simulation.
+        sigma = _difference_noise_std(setup)
     if optimizer == "levenberg_marquardt":
         solver = optx.LevenbergMarquardt(rtol=tol, atol=tol)
     elif optimizer == "gauss_newton":
@@ -445,19 +483,19 @@ def _output_error(
             x, _ = oe.solve_optax(x, setup, jnp.asarray(sigma, dtype), solver, jac, max_iterations)
             steps, ok = max_iterations, True
         else:
-            x, ok, steps, _, j = oe.solve_least_squares(
+            x, ok, steps, _, j, errors, sims_ok = oe.solve_least_squares(
                 x, setup, jnp.asarray(sigma, dtype), solver, jac, max_iterations
             )
             j_sigma = sigma
         iterations += int(steps)
-        errors, _ = oe.evaluate(x, setup)
+        if optimizer == "optax":
+            errors, sims_ok = oe.evaluate(x, setup)
         new_sigma = _noise_std(setup, errors)
         change = np.max(np.abs(new_sigma / sigma - 1.0))
         sigma = new_sigma
         if change < noise_tol:
             noise_settled = True
             break
-    errors, sims_ok = oe.evaluate(x, setup)
     if j is None:
         _, j = oe.value_and_jacobian(x, setup, jnp.asarray(sigma, dtype), jac)
         j_sigma = sigma

@@ -160,9 +160,15 @@ def errors(setup: Setup, x):
     is_angle = jnp.asarray([s in ANGLES for s in setup.signals])
     out, ok = [], []
     for data, logs in zip(setup.groups, setup.group_logs, strict=True):
-        pred, success = jax.vmap(lambda d, o: predict(setup, model, wind, d, o))(
-            data, offsets[jnp.asarray(logs)]
-        )
+        if len(logs) == 1:  # no vmap: a batched while loop selects on every carry
+            pred, success = predict(
+                setup, model, wind, jax.tree.map(lambda a: a[0], data), offsets[logs[0]]
+            )
+            pred, success = pred[None], success[None]
+        else:
+            pred, success = jax.vmap(lambda d, o: predict(setup, model, wind, d, o))(
+                data, offsets[jnp.asarray(logs)]
+            )
         e = data.measured - pred
         e = jnp.where(is_angle, _wrap(e), e)
         e = jnp.where(data.weight > 0, e, 0.0)
@@ -171,20 +177,28 @@ def errors(setup: Setup, x):
     return out, jnp.all(jnp.concatenate(ok))
 
 
-def residuals(x, setup: Setup, sigma):
-    """The weighted residual vector ``w (y − ŷ)/σ`` of all logs (what is least-squared)."""
+def residuals_and_errors(x, setup: Setup, sigma):
+    """The weighted residual vector ``w (y − ŷ)/σ`` of all logs (what is least-squared),
+    and ``errors(setup, x)`` it was formed from."""
+    errs, ok = errors(setup, x)
     out = []
-    for e, data in zip(errors(setup, x)[0], setup.groups, strict=True):
+    for e, data in zip(errs, setup.groups, strict=True):
         r = data.weight * e / sigma
         out.append(jnp.where(jnp.isfinite(r), r, _FAILED).reshape(-1))
-    return jnp.concatenate(out)
+    return jnp.concatenate(out), (errs, ok)
+
+
+def residuals(x, setup: Setup, sigma):
+    """The weighted residual vector ``w (y − ŷ)/σ`` of all logs."""
+    return residuals_and_errors(x, setup, sigma)[0]
 
 
 _REV_BATCH = 64  # residuals per batched backward pass (bounds the memory of jac="rev")
 
 
 def _value_and_jacobian(x, setup: Setup, sigma, jac: str):
-    """The residuals and ``∂r/∂x`` (n_residuals, n_params), by forward or reverse mode.
+    """The residuals, ``∂r/∂x`` (n_residuals, n_params) and the errors, by forward or
+    reverse mode.
 
     Forward mode costs one tangent integration per parameter; reverse mode one backward
     pass per residual (n_samples × n_signals of them, batched ``_REV_BATCH`` at a time
@@ -192,23 +206,23 @@ def _value_and_jacobian(x, setup: Setup, sigma, jac: str):
     """
 
     def fn(x):
-        return residuals(x, setup, sigma)
+        return residuals_and_errors(x, setup, sigma)
 
     if jac == "rev":
-        r, vjp = jax.vjp(fn, x)
+        r, vjp, aux = jax.vjp(fn, x, has_aux=True)
         rows = jax.lax.map(
             lambda i: vjp(jax.nn.one_hot(i, r.size, dtype=r.dtype))[0],
             jnp.arange(r.size),
             batch_size=_REV_BATCH,
         )
-        return r, rows
+        return r, rows, aux
 
     def fn_aux(x):
-        r = fn(x)
-        return r, r
+        r, aux = fn(x)
+        return r, (r, aux)
 
-    j, r = jax.jacfwd(fn_aux, has_aux=True)(x)
-    return r, j
+    j, (r, aux) = jax.jacfwd(fn_aux, has_aux=True)(x)
+    return r, j, aux
 
 
 def _materialised(setup: Setup, sigma, jac: str):
@@ -221,17 +235,23 @@ def _materialised(setup: Setup, sigma, jac: str):
     ``diffrax.ForwardMode``, or ``jacrev`` through ``RecursiveCheckpointAdjoint``) and
     the linear map is a matrix product: a program a third the size, and the Jacobian at
     the solution comes back with the solver state.
+
+    Returns ``fn(x) -> (r, errors, ok)`` (``ok`` as a float, 1 where every simulation
+    succeeded); ``errors`` and ``ok`` are carried as auxiliary outputs (zero tangents),
+    so the misfit at the solution needs no further simulation.
     """
 
     @jax.custom_jvp
     def fn(x):
-        return residuals(x, setup, sigma)
+        r, (errs, ok) = residuals_and_errors(x, setup, sigma)
+        return r, errs, ok.astype(r.dtype)
 
     @fn.defjvp
     def fn_jvp(primals, tangents):
         (x,), (t,) = primals, tangents
-        r, j = _value_and_jacobian(x, setup, sigma, jac)
-        return r, j @ t
+        r, j, (errs, ok) = _value_and_jacobian(x, setup, sigma, jac)
+        ok = ok.astype(r.dtype)
+        return (r, errs, ok), (j @ t, jax.tree.map(jnp.zeros_like, errs), jnp.zeros_like(ok))
 
     return fn
 
@@ -240,24 +260,34 @@ def _materialised(setup: Setup, sigma, jac: str):
 def solve_least_squares(x0, setup: Setup, sigma, solver, jac: str, max_steps: int):
     """One optimistix least-squares solve at fixed weights.
 
-    **Returns:** ``(x, converged, steps, residuals, jacobian)`` at the solution.
+    **Returns:** ``(x, converged, steps, residuals, jacobian, errors, simulations_ok)`` at
+    the solution (``errors`` as from ``errors(setup, x)``).
     """
     fn = _materialised(setup, sigma, jac)
+
+    def fn_aux(x, args):
+        r, errs, ok = fn(x)
+        return r, (errs, ok)
+
     sol = optx.least_squares(
-        lambda x, args: fn(x),
+        fn_aux,
         solver,
         x0,
+        has_aux=True,
         options={"jac": "fwd"},
         max_steps=max_steps,
         throw=False,
     )
     info = sol.state.f_info
+    errs, ok = sol.state.aux  # at the accepted point, as f_info
     return (
         sol.value,
         sol.result == optx.RESULTS.successful,
         sol.stats["num_steps"],
         info.residual,
         info.jac.as_matrix(),
+        errs,
+        ok > 0.5,
     )
 
 
@@ -283,7 +313,7 @@ def solve_optax(x0, setup: Setup, sigma, optimizer, jac: str, steps: int):
 @eqx.filter_jit
 def value_and_jacobian(x, setup: Setup, sigma, jac: str):
     """The residuals and ``∂r/∂x`` at ``x`` (for the optax path's standard errors)."""
-    return _value_and_jacobian(x, setup, sigma, jac)
+    return _value_and_jacobian(x, setup, sigma, jac)[:2]
 
 
 @eqx.filter_jit

@@ -702,3 +702,38 @@ def test_optax_path_descends(synthetic):
     assert adam.method == "output_error (optax)" and adam.iterations >= 300
     for name in PARAMS:
         assert abs(adam.values[name] - lm.values[name]) < 4.0 * lm.stderr[name], name
+
+
+def test_first_round_noise_from_second_differences():
+    """The first round's weights: white noise of known σ on smooth signals (a yaw angle
+    crossing ±π among them), masked samples left out, recovered within sampling error.
+
+    With 2 × 3 000 samples the standard error of a σ estimate from second differences
+    is about 1.6 % (the differences are correlated over three samples); 6 % is four of
+    those. A signal whose every sample is masked but one falls back to its spread.
+    """
+    from types import SimpleNamespace
+
+    from jaxaero._identify import _difference_noise_std
+
+    rng = np.random.default_rng(3)
+    t = np.arange(3000) / 50.0
+    truth = np.array([0.2, 0.003, 0.05])
+    groups = []
+    for _ in range(2):
+        smooth = np.stack([50 + 2 * np.sin(0.3 * t), 0.1 * np.cos(t), np.pi - 0.02 + 0.01 * t], 1)
+        measured = smooth + truth * rng.standard_normal(smooth.shape)
+        measured[:, 2] = np.arctan2(np.sin(measured[:, 2]), np.cos(measured[:, 2]))
+        weight = np.ones_like(measured)
+        weight[100:400, 0] = 0.0
+        measured[100:400, 0] = 0.0  # masked samples hold junk; they must not count
+        groups.append(SimpleNamespace(measured=measured[None], weight=weight[None]))
+    setup = SimpleNamespace(signals=("airspeed", "alpha", "yaw"), groups=groups)
+    sigma = _difference_noise_std(setup)
+    np.testing.assert_allclose(sigma, truth, rtol=0.06)
+
+    single = np.zeros((1, 5, 1))
+    single[0, :, 0] = [1.0, 2.0, 3.0, 7.0, 9.0]
+    w = np.array([[[1.0], [0.0], [1.0], [0.0], [1.0]]])
+    sparse = SimpleNamespace(signals=("q",), groups=[SimpleNamespace(measured=single, weight=w)])
+    np.testing.assert_allclose(_difference_noise_std(sparse), [np.std([1.0, 3.0, 9.0])])
