@@ -416,7 +416,7 @@ def wind_numpy(winds, i):
     """Parameters of field ``i`` of a batch, precomputed for the NumPy evaluation in JSBSim."""
     shear, turb = winds.fields
     g = lambda x: np.asarray(x[i], dtype=np.float64)
-    kwd = (g(turb.kappa) / g(turb.length_scale))[:, None] * g(turb.wave_direction)
+    kwd = (g(turb.kappa) / g(turb.length_scale))[:, None] * g(turb.wave_direction).T
     return dict(
         w0=g(shear.wind_at_reference),
         gradient=g(shear.gradient),
@@ -424,7 +424,7 @@ def wind_numpy(winds, i):
         kwd=kwd,
         omega=kwd @ g(turb.advection_ned),
         phase=g(turb.phase),
-        avd=g(turb.sigma) * g(turb.amplitude)[:, None] * g(turb.velocity_direction),
+        avd=g(turb.sigma) * g(turb.amplitude)[:, None] * g(turb.velocity_direction).T,
     )
 
 

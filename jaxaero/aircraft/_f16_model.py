@@ -143,35 +143,49 @@ def _tables(tables: F16Tables | None) -> F16Tables:
 
 
 def _weights(x, grid: tuple[float, float, int], smooth: bool):
-    """Gather indices and weights for a lookup at ``x`` on a uniform ``grid`` (start, step, size).
+    """Interpolation weights for a lookup at ``x`` on a uniform ``grid`` (start, step, size).
 
-    Linear: indices ``(i, i+1)`` into the table, weights ``(1-t, t)``, segment
-    ``i`` clipped to ``[0, size-2]`` so that ``t`` outside ``[0, 1]`` extrapolates
-    the end segment (the book's rule). Smooth: indices ``i .. i+3`` into the table
-    padded with one ghost point per side (:func:`_prepare`), Catmull-Rom weights at
-    ``t`` clipped to ``[0, 1]`` plus the end slope times the overshoot (C¹ linear
-    extrapolation).
+    Linear: weights ``(1-t, t)`` on table points ``(i, i+1)``, segment ``i`` clipped to
+    ``[0, size-2]`` so that ``t`` outside ``[0, 1]`` extrapolates the end segment (the
+    book's rule). Smooth: Catmull-Rom weights on points ``i .. i+3`` of the table padded
+    with one ghost point per side (:func:`_prepare`), at ``t`` clipped to ``[0, 1]``, plus
+    the end slope times the overshoot (C¹ linear extrapolation).
+
+    The weights are returned *dense*, one per table point (``size``, or ``size + 2``
+    padded), zero away from the segment, and a lookup is a contraction of the table with
+    them (:func:`_apply1`, :func:`_apply2`). That is a few more multiply-adds than
+    gathering the 2 or 4 neighbours, but vectorises under ``vmap``, and its reverse
+    pass is an outer product instead of a scatter-add into the table (which dominated
+    the cost of gradients with respect to the tables).
     """
     start, step, size = grid
     u = (jnp.asarray(x) - start) / step
     i = jnp.clip(jnp.floor(u), 0, size - 2)
     t = u - i
-    i = i.astype(jnp.int32)
     if not smooth:
-        return jnp.stack([i, i + 1]), jnp.stack([1.0 - t, t])
-    tc = jnp.clip(t, 0.0, 1.0)
-    over = t - tc
-    t2 = tc * tc
-    t3 = t2 * tc
-    w = jnp.stack(
-        [
+        w = [1.0 - t, t]
+        n = size
+    else:
+        tc = jnp.clip(t, 0.0, 1.0)
+        over = t - tc
+        t2 = tc * tc
+        t3 = t2 * tc
+        w = [
             0.5 * (-t3 + 2.0 * t2 - tc) + over * 0.5 * (-3.0 * t2 + 4.0 * tc - 1.0),
             0.5 * (3.0 * t3 - 5.0 * t2 + 2.0) + over * 0.5 * (9.0 * t2 - 10.0 * tc),
             0.5 * (-3.0 * t3 + 4.0 * t2 + tc) + over * 0.5 * (-9.0 * t2 + 8.0 * tc + 1.0),
             0.5 * (t3 - t2) + over * 0.5 * (3.0 * t2 - 2.0 * tc),
         ]
-    )
-    return jnp.stack([i, i + 1, i + 2, i + 3]), w
+        n = size + 2
+    # Point j gets weight w[k] where j == i + k: comparisons against a constant index
+    # vector, so no gather and no scatter; the zeros elsewhere carry zero gradient.
+    if jnp.ndim(i):
+        raise ValueError(
+            f"F-16 table lookups take one sample; got an argument of shape {jnp.shape(i)}: "
+            "use jax.vmap to look up many."
+        )
+    offset = jnp.arange(n, dtype=t.dtype) - i
+    return sum(jnp.where(offset == k, wk, 0.0) for k, wk in enumerate(w))
 
 
 def _pad(table, axis: int):
@@ -193,14 +207,13 @@ def _prepare(table, ndim: int, smooth: bool):
 
 
 def _apply1(table, col):
-    """Interpolate along the last axis with precomputed ``(indices, weights)``."""
-    return jnp.take(table, col[0], axis=-1) @ col[1]
+    """Interpolate along the last axis with precomputed dense weights."""
+    return table @ col
 
 
 def _apply2(table, row, col):
     """Tensor-product interpolation over the last two axes of ``table`` (leading axes batch)."""
-    block = table[..., row[0][:, None], col[0][None, :]]
-    return jnp.einsum("...ij,i,j->...", block, row[1], col[1])
+    return (table @ col) @ row
 
 
 def _mirror_odd(table):

@@ -136,7 +136,8 @@ def _draw_modes(key, num_modes, kappa_min, kappa_max, spectrum, dtype):
     kappa = jnp.exp(math.log(kappa_min) + (jnp.arange(num_modes, dtype=dtype) + within) * dlog)
     amplitude = 2.0 * jnp.sqrt(energy_spectrum(kappa, spectrum) * kappa * dlog)
     phase = jax.random.uniform(key_phase, (num_modes,), dtype, 0.0, 2.0 * math.pi)
-    return kappa, amplitude, wave, pol, phase
+    # Stored (3, num_modes): one row per NED component, modes contiguous (see __call__).
+    return kappa, amplitude, wave.T, pol.T, phase
 
 
 class FrozenTurbulence(AbstractWindField):
@@ -181,8 +182,9 @@ class FrozenTurbulence(AbstractWindField):
     is a sensible choice.
 
     The modes' random quantities are stored nondimensionally (``kappa``,
-    ``amplitude`` = $\alpha_n$, ``wave_direction`` = $\hat k_n$,
-    ``velocity_direction`` = $\hat e_n$, ``phase``); ``sigma``,
+    ``amplitude`` = $\alpha_n$, ``wave_direction`` = $\hat k_n$ and
+    ``velocity_direction`` = $\hat e_n$ as (3, N) arrays, one column per mode,
+    ``phase``); ``sigma``,
     ``length_scale`` and ``advection_ned`` enter at call time, so they can be
     differentiated, swept and batched without redrawing the realisation.
     Construction is traceable: ``eqx.filter_vmap(lambda k: FrozenTurbulence(k,
@@ -278,12 +280,24 @@ class FrozenTurbulence(AbstractWindField):
         r"""$\tfrac16\sum_n\alpha_n^2$: this realisation's share of $\tfrac32\sigma^2$."""
         return jnp.sum(self.amplitude**2, axis=-1) / 6.0
 
-    def __call__(self, position_n: Vec3, t: Scalar) -> Vec3:
+    def _phases(self, position_n: Vec3, t: Scalar):
+        r"""$\sin\theta_n$, $\cos\theta_n$, $k_n$ and $\sigma\alpha_n$ for all modes.
+
+        The directions are stored (3, N), modes along the last axis, and contracted
+        component by component: under ``vmap`` every operation then runs along the
+        contiguous mode axis of each lane (a (3, N) @ (3,) contraction per lane is a
+        batched small matrix product, about twice as slow on CPU).
+        """
         moved = position_n - self.advection_ned * t
         wavenumber = self.kappa / self.length_scale  # k_n, rad/m
-        argument = wavenumber * (self.wave_direction @ moved) + self.phase
-        _, cos = sincos(argument)
-        return self.sigma * ((self.amplitude * cos) @ self.velocity_direction)
+        d = self.wave_direction
+        along = d[0] * moved[0] + d[1] * moved[1] + d[2] * moved[2]
+        sin, cos = sincos(wavenumber * along + self.phase)
+        return sin, cos, wavenumber, self.sigma * self.amplitude
+
+    def __call__(self, position_n: Vec3, t: Scalar) -> Vec3:
+        _, cos, _, amplitude = self._phases(position_n, t)
+        return jnp.sum(self.velocity_direction * (amplitude * cos), axis=-1)
 
     def value_and_jacobian(self, position_n: Vec3, t: Scalar) -> tuple[Vec3, Mat3, Vec3]:
         r"""Wind, gradient and time partial in closed form (one ``sincos`` per mode).
@@ -292,13 +306,12 @@ class FrozenTurbulence(AbstractWindField):
         and $\mathbf a_n = \sigma\alpha_n\hat e_n$: $V = \sum_n \mathbf a_n\cos\theta_n$,
         $\partial V/\partial r = -\sum_n \sin\theta_n\,\mathbf a_n\mathbf k_n^{\mathsf T}$,
         $\partial V/\partial t = -(\partial V/\partial r)\,U$ — the values of
-        ``jax.jacfwd`` of ``__call__`` (to rounding), about 3.5× faster on CPU.
+        ``jax.jacfwd`` of ``__call__`` (to rounding), about 1.5× faster on CPU.
         """
-        moved = position_n - self.advection_ned * t
-        wavenumber = self.kappa / self.length_scale  # k_n, rad/m
+        sin, cos, wavenumber, amplitude = self._phases(position_n, t)
         # The wind exactly as __call__ forms it (bit for bit), then the gradient.
-        sin, cos = sincos(wavenumber * (self.wave_direction @ moved) + self.phase)
-        wind = self.sigma * ((self.amplitude * cos) @ self.velocity_direction)
-        mode = (self.sigma * self.amplitude * sin)[:, None] * self.velocity_direction
-        gradient = -mode.T @ (wavenumber[:, None] * self.wave_direction)
+        wind = jnp.sum(self.velocity_direction * (amplitude * cos), axis=-1)
+        mode = self.velocity_direction * amplitude  # a_n, (3, N)
+        wave = self.wave_direction * wavenumber  # k_n, (3, N)
+        gradient = -jnp.sum((mode * sin)[:, None, :] * wave[None, :, :], axis=-1)
         return wind, gradient, -gradient @ self.advection_ned
