@@ -7,7 +7,7 @@ schedule ends at t = 15.95 s; a ``Schedule`` holds its last values, so the
 flight goes on in (phugoid-perturbed) level flight at alpha = 0.038 rad, full
 throttle, until t = 60 s. For N wind fields the N flights are ONE ``jax.vmap``
 of a jitted ``jaxaero.simulate`` (``throw=False``, Tsit5, PID controller with the
-schedule's breakpoints as jump times, rtol = atol = 1e-6 by default, saving
+schedule's breakpoints as step times (``step_ts``, simulate's default), rtol = atol = 1e-6 by default, saving
 only t = 0 and t = 60 s).
 
 Wind families (random parameters per field, built by ``jax.vmap`` over a
@@ -53,7 +53,8 @@ dispatch is made synchronous (``jax_cpu_enable_async_dispatch=False``;
 one-small-call-per-evaluation path and changes nothing for the batched solves.
 
 Diagnostics (full run, at the largest N, shear+gust, float64): the cost of
-saving 61 points, of not passing the schedule's breakpoints as jump times, of
+saving 61 points, of not passing the schedule's breakpoints as step times, of passing
+them as jump times instead (``jump_ts``: the first stage re-evaluated after each), of
 one XLA device, of rtol = 1e-4 and 1e-8 (with the error against a 1e-10
 reference), fixed steps (cost per step), ``lax.map`` over cache-sized vmapped
 chunks; a split of the run time into vector field and solver; and a
@@ -852,8 +853,18 @@ def main():
         variants = [
             ("ts = 61 points (1 Hz) instead of 2", dict(ts=np.linspace(0.0, T1, 61)), True, None),
             (
-                "no jump_ts (schedule breakpoints not given)",
+                "no step_ts (schedule breakpoints not given)",
                 dict(stepsize_controller=pid_nojump),
+                True,
+                None,
+            ),
+            (
+                "breakpoints as jump_ts (first stage re-evaluated after each)",
+                dict(
+                    stepsize_controller=diffrax.PIDController(
+                        rtol=args.rtol, atol=args.atol, jump_ts=np.asarray(CONTROLS.times)
+                    )
+                ),
                 True,
                 None,
             ),
@@ -1021,7 +1032,7 @@ def main():
             for r in rows
             if r["family"] == "shear+gust" and r["dtype"] == "float64" and r["n"] == max(sizes)
         )
-        all_rows = [dict(main, label="as in the table (jump_ts, ts = [0, 60])")] + results[
+        all_rows = [dict(main, label="as in the table (step_ts, ts = [0, 60])")] + results[
             "diagnostics"
         ]
         for r in all_rows:

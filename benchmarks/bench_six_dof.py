@@ -12,7 +12,7 @@ schedule goes through a small stability augmentation (pitch-rate and pitch-
 attitude feedback to the elevator, roll-rate and roll-angle feedback to the
 aileron, a yaw damper), as JSBSim's f16 flies through its own flight-control
 system. The controller exposes the schedule's breakpoints as ``times``, so
-``simulate`` passes them to the step-size controller as jump times.
+``simulate`` passes them to the step-size controller as step times (``step_ts``).
 
 **The wind** (random parameters per field; one field per flight): a
 ``LinearShear`` about 3 000 m (mean wind uniform in ±10 m/s north and east,
@@ -25,7 +25,7 @@ advected with the mean wind).
 **jaxaero runs.** For N wind fields, ONE ``jax.vmap`` of a jitted
 ``jaxaero.simulate`` (Tsit5, ``throw=False``, saving t = 0 and 60 s) with a PI
 step-size controller, ``diffrax.PIDController(pcoeff=0.2, icoeff=0.4)`` with the
-schedule's breakpoints as jump times (``--controller i`` gives simulate's default,
+schedule's breakpoints as step times (``--controller i`` gives simulate's default,
 the integral controller pcoeff = 0, icoeff = 1: on this flight it rejects a quarter
 of its steps, and at the same tolerance takes ~8 % more steps for a ~5x larger
 final-position error). The batch is split over one XLA host device per core
@@ -331,7 +331,7 @@ class StabilityAugmentation(eqx.Module):
 
     @property
     def times(self):
-        # simulate() passes a controller's ``times`` to the PID controller as jump times.
+        # simulate() passes a controller's ``times`` to the PID controller as step_ts.
         return self.schedule.times
 
     def __call__(self, t, y):
@@ -481,7 +481,7 @@ def final_outputs(model, y0, controls, wind, tol, max_steps=16384):
         atol=tol,
         pcoeff=pcoeff,
         icoeff=icoeff,
-        jump_ts=jnp.asarray(controls.times, dtype),
+        step_ts=jnp.asarray(controls.times, dtype),
     )
     tr = ja.simulate(
         model,
@@ -950,8 +950,8 @@ def main(argv=None):
             )
     results["vector_field"] = vf_rows
 
-    # Solve vs ceiling: Tsit5 is FSAL, 6 new evaluations per step (plus one at the start and
-    # one after each of the schedule's jump times); every lane of a vmapped while loop runs
+    # Solve vs ceiling: Tsit5 is FSAL, 6 new evaluations per step (plus one at the start;
+    # the schedule's breakpoints are step_ts, not jumps); every lane of a vmapped while loop runs
     # until the slowest lane of its device finishes.
     analysis = []
     for r in runs:

@@ -139,8 +139,12 @@ def simulate(
       flight with ``diffrax.RESULTS.event_occurred``; with ``throw=True`` that
       raises too.
     - ``stepsize_controller``: replaces the default
-      ``diffrax.PIDController(rtol, atol, jump_ts=schedule breakpoints)``, e.g.
-      ``diffrax.ConstantStepSize()`` with ``dt0`` for fixed steps.
+      ``diffrax.PIDController(rtol, atol, step_ts=schedule breakpoints)``, e.g.
+      ``diffrax.ConstantStepSize()`` with ``dt0`` for fixed steps. (A ``Schedule``
+      is continuous, only its slope jumps at the breakpoints: the steps end on them,
+      which keeps the error control from stumbling over the kinks, and the solver's
+      first-same-as-last stage stays valid across them. Pass ``jump_ts`` yourself for
+      controls that jump in value.)
 
     **Returns:** a ``Trajectory``.
     """
@@ -228,10 +232,13 @@ def _simulate(
         )
 
     if stepsize_controller is None:
-        jump_ts = getattr(controls, "times", None)
-        if jump_ts is not None:
-            jump_ts = jnp.asarray(jump_ts, t0.dtype)
-        stepsize_controller = diffrax.PIDController(rtol=rtol, atol=atol, jump_ts=jump_ts)
+        # Breakpoints of continuous, piecewise-linear controls: steps end on them, but
+        # they are not jumps (``jump_ts`` would re-evaluate the first stage after each,
+        # and under vmap, where any lane's jump re-evaluates every lane, nearly every step).
+        step_ts = getattr(controls, "times", None)
+        if step_ts is not None:
+            step_ts = jnp.asarray(step_ts, t0.dtype)
+        stepsize_controller = diffrax.PIDController(rtol=rtol, atol=atol, step_ts=step_ts)
 
     # The solver sees one flat array: per-leaf solver work (stages, error norm, saving)
     # then costs one kernel instead of one per state component.
