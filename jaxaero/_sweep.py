@@ -178,9 +178,12 @@ class _Flight(eqx.Module):
     wind: WindDistribution
     controls: Any
     outcome_fns: tuple = eqx.field(static=True)
-    ts: Array
-    t0: Array
-    t1: Array
+    # Times as static Python floats: constants in the compiled chunk (traced times made
+    # the chunk program ~13 % slower than the same flight with its times closed over).
+    ts: tuple = eqx.field(static=True)
+    t0: float = eqx.field(static=True)
+    t1: float = eqx.field(static=True)
+    dtype: Any = eqx.field(static=True)
     solver: Any
     rtol: float = eqx.field(static=True)
     atol: float = eqx.field(static=True)
@@ -195,11 +198,11 @@ class _Flight(eqx.Module):
         tr = simulate(
             self.model,
             y0,
-            t0=self.t0,
-            t1=self.t1,
+            t0=jnp.asarray(self.t0, self.dtype),
+            t1=jnp.asarray(self.t1, self.dtype),
             wind=field,
             controls=self.controls,
-            ts=self.ts,
+            ts=jnp.asarray(self.ts, self.dtype),
             solver=self.solver,
             rtol=self.rtol,
             atol=self.atol,
@@ -757,9 +760,10 @@ def sweep(
         wind=wind,
         controls=controls,
         outcome_fns=outcome_fns,
-        ts=ts,
-        t0=jnp.asarray(t0, dtype),
-        t1=jnp.asarray(t1, dtype),
+        ts=tuple(float(x) for x in np.asarray(ts)),
+        t0=float(t0),
+        t1=float(t1),
+        dtype=jnp.dtype(dtype),
         solver=diffrax.Tsit5() if solver is None else solver,
         rtol=float(rtol),
         atol=float(atol),
