@@ -26,6 +26,8 @@ For each model and N the script prints:
 - flights per second of each (compilation excluded: each is compiled on a
   first call at the same shapes, then timed) and the sweep's overhead,
   ``t_sweep / t_raw − 1`` and ``t_sweep / t_raw_chunks − 1`` (target < 10 %).
+  Each is timed ``--repeat`` times (default 2), interleaved, and the best run is
+  compared (all runs are printed): single runs on this shared machine vary by ±20 %.
 
 The one-shot raw vmap is skipped above N = 20 000: at N = 100 000 on two host
 devices it aborts after 40 s in an XLA CPU collective ("Termination timeout for
@@ -64,6 +66,13 @@ def _args():
     p.add_argument("--n", type=int, nargs="+", default=[10_000, 100_000])
     p.add_argument("--chunk-size", type=int, default=2000)
     p.add_argument("--devices", type=int, default=2)
+    p.add_argument(
+        "--repeat",
+        type=int,
+        default=2,
+        help="timed repetitions of each of raw, raw in chunks and sweep, interleaved; the best "
+        "is reported (default 2: on a shared 2-core machine single runs vary by ±20 %%)",
+    )
     p.add_argument("--memory", action="store_true", help="peak memory vs N (subprocesses)")
     p.add_argument("--quick", action="store_true")
     p.add_argument("--child", nargs=3, metavar=("MODEL", "N", "OUT"), help=argparse.SUPPRESS)
@@ -133,21 +142,16 @@ def timed(fn):
 def throughput(model_type: str, n: int, chunk: int):
     scen = build(model_type, n, chunk)
     batched, inputs = raw_runner(scen)
-    if n <= ONE_SHOT_MAX:
+    one_shot = n <= ONE_SHOT_MAX
+    if one_shot:
         x = inputs(n)
         t_compile_raw, _ = timed(lambda: batched.lower(*x).compile())
-        t_raw, raw = timed(lambda: batched(*x))
-        ok_raw = int(np.sum(np.asarray(raw[3]) == 0))
     else:
         t_compile_raw = t_raw = raw = ok_raw = None
     # The same raw function over chunks of the sweep's size (no host transfer, no file):
     # isolates the sweep's own overhead from the batch-size effect of vmapped adaptive steps.
     xc = [inputs(chunk, start) for start in range(0, n, chunk)]
     t_compile_chunk, _ = timed(lambda: batched(*xc[0]))
-    # One chunk at a time, as the sweep does: several in-flight programs with cross-device
-    # collectives can starve each other of XLA:CPU threads (rendezvous timeouts).
-    t_chunked, chunked = timed(lambda: [jax.block_until_ready(batched(*c)) for c in xc])
-    north = np.concatenate([np.asarray(c[0][:, 0]) for c in chunked])
 
     kw = scen.sweep_kwargs()
     with tempfile.TemporaryDirectory() as tmp:
@@ -156,15 +160,34 @@ def throughput(model_type: str, n: int, chunk: int):
         ja.sweep(scen.model, scen.initial_state, scen.wind, out=Path(tmp) / "warm.nc",
                  progress=False, **{**kw, "n": min(chunk, n)})  # fmt: skip
         t_compile_sweep = time.perf_counter() - t0
-        t = time.perf_counter()
-        res = ja.sweep(scen.model, scen.initial_state, scen.wind, out=Path(tmp) / "r.nc",
-                       progress=False, **kw)  # fmt: skip
-        t_sweep = time.perf_counter() - t
-        ok_sweep = int(res.success.sum())
-        # The sweep's outcomes are the raw run's (same samples, same arithmetic up to layout).
-        diff = np.nanmax(np.abs(res.dataset["final_north"].values - north))
-        size = (Path(tmp) / "r.nc").stat().st_size
-        res.dataset.close()
+        raws, chunkeds, sweeps = [], [], []
+        for rep in range(max(1, ARGS.repeat)):
+            if one_shot:
+                t_raw, raw = timed(lambda: batched(*x))  # noqa: B023 (called at once)
+                raws.append(t_raw)
+            # One chunk at a time, as the sweep does: several in-flight programs with
+            # cross-device collectives can starve each other of XLA:CPU threads.
+            t_chunked, chunked = timed(
+                lambda: [jax.block_until_ready(batched(*c)) for c in xc]  # noqa: B023
+            )
+            chunkeds.append(t_chunked)
+            out = Path(tmp) / f"r{rep}.nc"
+            t = time.perf_counter()
+            res = ja.sweep(scen.model, scen.initial_state, scen.wind, out=out,
+                           progress=False, **kw)  # fmt: skip
+            sweeps.append(time.perf_counter() - t)
+            if rep == 0:
+                north = np.concatenate([np.asarray(c[0][:, 0]) for c in chunked])
+                ok_sweep = int(res.success.sum())
+                # The sweep's outcomes are the raw run's (same samples, same arithmetic up
+                # to layout).
+                diff = np.nanmax(np.abs(res.dataset["final_north"].values - north))
+                size = out.stat().st_size
+            res.dataset.close()
+        if one_shot:
+            t_raw = min(raws)
+            ok_raw = int(np.sum(np.asarray(raw[3]) == 0))
+        t_chunked, t_sweep = min(chunkeds), min(sweeps)
     return dict(
         model=model_type, n=n, chunk=chunk, devices=len(jax.devices()),
         compile_raw_s=t_compile_raw, compile_sweep_s=t_compile_sweep,
@@ -173,7 +196,8 @@ def throughput(model_type: str, n: int, chunk: int):
         chunked_s=t_chunked, chunked_per_s=n / t_chunked,
         overhead=t_sweep / t_raw - 1.0 if t_raw else None,
         overhead_chunked=t_sweep / t_chunked - 1.0,
-        ok_raw=ok_raw, ok_sweep=ok_sweep,
+        ok_raw=ok_raw, ok_sweep=ok_sweep, repeat=max(1, ARGS.repeat),
+        raw_runs_s=raws, chunked_runs_s=chunkeds, sweep_runs_s=sweeps,
         max_final_north_diff_m=float(diff), file_mb=size / 1e6,
     )  # fmt: skip
 
@@ -243,6 +267,13 @@ def main():
                 f"{r['ok_sweep']}/{n}; |Δ final north| vs raw in chunks ≤ "
                 f"{r['max_final_north_diff_m']:.1e} m"
             )
+            runs = ", ".join(
+                f"{label} " + " ".join(f"{t:.2f}" for t in r[key])
+                for label, key in (("raw", "raw_runs_s"), ("chunks", "chunked_runs_s"),
+                                   ("sweep", "sweep_runs_s"))
+                if r[key]
+            )  # fmt: skip
+            print(f"{'':>10s} best of {r['repeat']} interleaved runs each (s): {runs}")
 
 
 if __name__ == "__main__":

@@ -323,6 +323,9 @@ def _disk_error(exc: OSError, partial: Path, done: int, total: int) -> RuntimeEr
     )
 
 
+_CACHE_BYTES = 256 * 2**20  # chunk results kept in memory for the final gather
+
+
 class _Store:
     """The result file ``out`` and its ``out.partial`` chunk directory."""
 
@@ -332,6 +335,8 @@ class _Store:
         self.manifest = manifest
         self.overwrite = overwrite
         self.resume = resume
+        self._cache: dict = {}
+        self._cached_bytes = 0
 
     def prepare(self, num_chunks: int) -> tuple[str, np.ndarray]:
         """Returns ``("complete" | "run", done mask)``; raises on refusal."""
@@ -391,10 +396,17 @@ class _Store:
 
     def write_chunk(self, index: int, ds):
         _atomic_netcdf(ds, _chunk_file(self.partial, index))
+        # Keep what this run wrote, up to _CACHE_BYTES, for the final gather (which would
+        # otherwise read every chunk file back); chunks from an earlier run come from disk.
+        if self._cached_bytes + ds.nbytes <= _CACHE_BYTES:
+            self._cache[index] = ds
+            self._cached_bytes += ds.nbytes
 
     def read_chunk(self, index: int):
         import xarray as xr
 
+        if index in self._cache:
+            return self._cache[index]
         return xr.load_dataset(_chunk_file(self.partial, index))
 
     def finish(self, num_chunks: int, attrs: dict):
@@ -702,7 +714,8 @@ def sweep(
       with respect to the wind parameters (``jax.jacfwd`` through the solver with
       ``diffrax.ForwardMode``; costs roughly one extra flight per parameter).
     - ``chunk_size``: samples flown at once (rounded up to a multiple of the number of
-      devices); memory is bounded by it, not by ``n``.
+      devices); memory is bounded by it, not by ``n`` (plus at most 256 MB of finished
+      chunks' results kept for the final gather, so that it need not read them back).
     - ``out``: NetCDF path to write (default: keep in memory). Refuses to replace an
       existing file unless ``overwrite``; ``resume`` continues an interrupted sweep
       from ``out.partial`` (or returns ``out`` if it is complete), after checking that

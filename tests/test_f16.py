@@ -473,6 +473,30 @@ def test_vmap_over_tables():
     np.testing.assert_allclose(cms, scales * float(cm(10.0, 3.0)), rtol=1e-12)
 
 
+def test_table_gradient_is_the_interpolation_weights():
+    """d cm / d table is the bilinear weights, nonzero on the four surrounding points only.
+
+    The lookups contract the tables with dense weight vectors (no gather/scatter), so
+    this checks the weights themselves: at alpha = 12.5 deg (halfway between 10 and 15)
+    and elevator = 3 deg (a quarter of the way from 0 to 12) they are (0.5, 0.5) x
+    (0.75, 0.25).
+    """
+    g = jax.grad(lambda t: cm(12.5, 3.0, tables=BOOK_TABLES._replace(cm=t)))(
+        jnp.asarray(data.CM_TABLE)
+    )
+    expected = np.zeros(np.shape(data.CM_TABLE))  # (elevator 5, alpha 12)
+    i_alpha = 4  # breakpoints -10, -5, 0, 5, 10, 15, ...: 10 deg is index 4
+    i_el = 2  # elevator -24, -12, 0, 12, 24 deg
+    expected[i_el, i_alpha : i_alpha + 2] = 0.5 * (1 - 0.25)
+    expected[i_el + 1, i_alpha : i_alpha + 2] = 0.5 * 0.25
+    np.testing.assert_allclose(g, expected, atol=1e-15)
+
+
+def test_lookup_of_an_array_is_refused():
+    with pytest.raises(ValueError, match="jax.vmap"):
+        cm(jnp.array([1.0, 2.0]), 0.0)
+
+
 def test_jacobian_matches_central_differences():
     """jax.jacfwd of the state derivative vs central differences, away from breakpoints."""
     x0 = CHECK_X.copy()
