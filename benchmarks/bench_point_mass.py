@@ -7,8 +7,8 @@ schedule ends at t = 15.95 s; a ``Schedule`` holds its last values, so the
 flight goes on in (phugoid-perturbed) level flight at alpha = 0.038 rad, full
 throttle, until t = 60 s. For N wind fields the N flights are ONE ``jax.vmap``
 of a jitted ``jaxaero.simulate`` (``throw=False``, Tsit5, PID controller with the
-schedule's breakpoints as step times (``step_ts``, simulate's default), rtol = atol = 1e-6 by default, saving
-only t = 0 and t = 60 s).
+schedule's breakpoints as step times (``step_ts``, simulate's default), rtol = atol =
+1e-6 by default, saving only t = 0 and t = 60 s).
 
 Wind families (random parameters per field, built by ``jax.vmap`` over a
 function of the parameters):

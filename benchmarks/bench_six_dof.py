@@ -719,8 +719,15 @@ def gradient_benchmark(model, y0, controls, winds, tol, repeats):
     batched = lambda fn: jax.jit(jax.vmap(fn, in_axes=(None, 0)))
     fwd, fwd_compile = timed_compile(batched(loss), tables, winds)
     grd, grd_compile = timed_compile(batched(jax.grad(loss)), tables, winds)
-    losses, fwd_s = timed_run(fwd, tables, winds, repeats=repeats, warm=True)
-    grads, grd_s = timed_run(grd, tables, winds, repeats=repeats, warm=True)
+    # Interleaved, best of each: on a shared machine the load drifts between runs, and
+    # the ratio of two separately timed blocks then drifts with it (3.2 to 5.1 seen).
+    jax.block_until_ready((fwd(tables, winds), grd(tables, winds)))
+    fwd_s = grd_s = math.inf
+    for _ in range(max(repeats, 5)):
+        losses, t = timed_run(fwd, tables, winds)
+        fwd_s = min(fwd_s, t)
+        grads, t = timed_run(grd, tables, winds)
+        grd_s = min(grd_s, t)
     leaves = {k: np.asarray(v) for k, v in grads._asdict().items()}
     return dict(
         n=n,
