@@ -31,7 +31,10 @@ breakpoints are not counted), the rate of ``jit(vmap(vector_field))`` over N
 states evaluated alone (the "ceiling") and the ratio. The baseline is the
 same flights one by one with ``scipy.integrate.solve_ivp`` (RK45, same
 tolerances) on jaxaero's own vector field, jitted per sample and called with
-NumPy conversion.
+NumPy conversion (the faster of two passes over the K flights). The batched
+solve and its ceiling are also timed ``--pairs`` more times, interleaved (one
+solve, then a burst of vector-field calls), and the best of all runs of each is
+used, so that both come from the same stretch of machine load.
 
 float64 runs with ``jax_enable_x64`` (enabled here, at start); float32 runs
 cast the model, schedule, initial state and wind fields to float32 explicitly
@@ -72,6 +75,7 @@ Usage::
 import argparse
 import glob
 import json
+import math
 import os
 import platform
 import re
@@ -103,6 +107,13 @@ def parse_args(argv=None):
         type=int,
         default=None,
         help="flights flown one by one with scipy (default 20; quick: 2)",
+    )
+    p.add_argument(
+        "--pairs",
+        type=int,
+        default=None,
+        help="extra rounds of one solve then the ceiling's calls, interleaved, per row; the best "
+        "of all runs of each is reported (default 4; quick: 0)",
     )
     p.add_argument("--rtol", type=float, default=1e-6)
     p.add_argument("--atol", type=float, default=1e-6)
@@ -145,6 +156,8 @@ def parse_args(argv=None):
         a.budget = 1.0 if a.quick else 12.0
     if a.diagnostics is None:
         a.diagnostics = not a.quick
+    if a.pairs is None:
+        a.pairs = 0 if a.quick else 4
     if a.devices is None:
         a.devices = os.cpu_count() or 1
     return a
@@ -493,14 +506,20 @@ def scipy_flights(winds_k, k: int, rtol: float, atol: float, method: str = "RK45
     solve_ivp(rhs, (0.0, T1), y0, method=method, rtol=rtol, atol=atol, args=(w_flats[0],))
     unravel_y(jnp.asarray(y0))
     t_call = best_of_fast(rhs, np.float64(1.0), y0, w_flats[0], budget=0.3)
-    finals, nfev, ok = [], 0, 0
-    t0 = time.perf_counter()
-    for i in range(k):
-        sol = solve_ivp(rhs, (0.0, T1), y0, method=method, rtol=rtol, atol=atol, args=(w_flats[i],))
-        finals.append(np.asarray(unravel_y(jnp.asarray(sol.y[:, -1])).position))
-        nfev += sol.nfev
-        ok += int(sol.success)
-    elapsed = time.perf_counter() - t0
+    # The k flights twice, the faster pass timed: the baseline gets the same best-of
+    # treatment as the batched solve (a slow pass would flatter the ratio).
+    elapsed = math.inf
+    for _ in range(2):
+        finals, nfev, ok = [], 0, 0
+        t0 = time.perf_counter()
+        for i in range(k):
+            sol = solve_ivp(
+                rhs, (0.0, T1), y0, method=method, rtol=rtol, atol=atol, args=(w_flats[i],)
+            )
+            finals.append(np.asarray(unravel_y(jnp.asarray(sol.y[:, -1])).position))
+            nfev += sol.nfev
+            ok += int(sol.success)
+        elapsed = min(elapsed, time.perf_counter() - t0)
     return dict(
         seconds_per_flight=elapsed / k,
         traj_per_s=k / elapsed,
@@ -566,7 +585,10 @@ def run_config(
     return row, pos
 
 
-def ceiling(family, dtype_name, n, winds64_all, states64, sharded=True):
+def ceiling(family, dtype_name, n, winds64_all, states64, sharded=True, solve=None, pairs=0):
+    """The batched vector field's rate alone; with ``solve = (compiled, winds)``, ``pairs``
+    more rounds of one solve then a burst of vector-field calls, interleaved, so that the
+    best solve and the best ceiling come from the same stretch of machine load."""
     dtype = DTYPES[dtype_name]
     model, controls = cast_floats(MODEL, dtype), cast_floats(CONTROLS, dtype)
     t, y = cast_floats(take(states64, slice(0, n)), dtype)
@@ -576,6 +598,12 @@ def ceiling(family, dtype_name, n, winds64_all, states64, sharded=True):
     dy = block(vf(t, y, w))
     assert dy.position.dtype == dtype, dy.position.dtype
     t_call = best_of_fast(vf, t, y, w)
+    t_solve = math.inf
+    for _ in range(pairs if solve is not None else 0):
+        start = time.perf_counter()
+        block(solve[0](solve[1]))
+        t_solve = min(t_solve, time.perf_counter() - start)
+        t_call = min(t_call, best_of_fast(vf, t, y, w))
     reps = int(np.clip(0.05 / t_call, 8, 256))
     loop = make_vf_loop(model, controls, reps)
     t_loop = best_of_fast(loop, t, y, w, budget=0.5, max_runs=20)
@@ -583,6 +611,7 @@ def ceiling(family, dtype_name, n, winds64_all, states64, sharded=True):
         ceiling_evals_per_s=n / t_call,
         ceiling_loop_evals_per_s=n * reps / t_loop,
         vf_ns_per_eval=t_call / n * 1e9,
+        paired_run_s=t_solve if math.isfinite(t_solve) else None,
     )
 
 
@@ -763,7 +792,15 @@ def main():
         for dtype_name in dtypes:
             for n in sizes:
                 row, pos = run_config(family, dtype_name, n, winds64)
-                row.update(ceiling(family, dtype_name, n, winds64, t_states))
+                solve = COMPILED[(family, dtype_name, n, None)]
+                row.update(ceiling(family, dtype_name, n, winds64, t_states, solve=solve,
+                                   pairs=args.pairs))  # fmt: skip
+                if row["paired_run_s"] is not None and row["paired_run_s"] < row["run_s"]:
+                    # The best solve of all runs, as for the ceiling (best of all its calls).
+                    scale = row["run_s"] / row["paired_run_s"]
+                    row["run_s"] = row["paired_run_s"]
+                    row["traj_per_s"] *= scale
+                    row["evals_per_s"] *= scale
                 finals[(family, dtype_name, n)] = pos
                 log(
                     f"  {family:<12} {dtype_name} N={n:<6} {row['traj_per_s']:9.1f} traj/s  "
