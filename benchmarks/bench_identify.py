@@ -5,8 +5,9 @@
 trimmed level at 60 m/s and 1 000 m (``jaxaero.trim``), flies 60 s of inputs about the
 trim: four 3-2-1-1 elevator sequences (0.015 rad, 0.5 s unit), aileron doublets
 (0.03 rad) and rudder doublets (0.04 rad), in turn, each ramped over 0.1 s. The
-flight is integrated at rtol = atol = 1e-10 and sampled at 50 Hz (3 001 samples); the
-accelerometer outputs are the aerodynamic plus thrust force over mass. Gaussian sensor
+flight is integrated at rtol = atol = 1e-10 and sampled at 50 Hz (3 001 samples), read
+by ideal sensors (``FlightLog.from_trajectory``: accelerometers are the aerodynamic plus
+thrust force over mass). Gaussian sensor
 noise as in ``tests/test_identify.py`` (airspeed 0.2 m/s; α, β, rates, attitude
 0.003 rad(/s); accelerometers 0.05/0.05/0.1 m/s²).
 
@@ -35,12 +36,12 @@ import jax
 
 jax.config.update("jax_enable_x64", True)  # a script, not the library
 
+import equinox as eqx  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 
 import jaxaero as ja  # noqa: E402
 from jaxaero import identify  # noqa: E402
-from jaxaero._identify_output import specific_force  # noqa: E402
 from jaxaero.controls import Schedule  # noqa: E402
 from jaxaero.io import FlightLog  # noqa: E402
 
@@ -113,30 +114,8 @@ def make_log(duration=60.0):
     traj = ja.simulate(
         model, trim.state, t1=ts[-1], ts=ts, controls=schedule, rtol=1e-10, atol=1e-10
     )
-    f = jax.vmap(lambda t, y: specific_force(model, t, y, ja.wind.Calm(), schedule))(
-        traj.ts, traj.state
-    )
-    v = schedule.values
-    signals = dict(
-        elevator=v.elevator,
-        aileron=v.aileron,
-        rudder=v.rudder,
-        throttle=v.throttle,
-        airspeed=traj.airspeed,
-        alpha=traj.alpha,
-        beta=traj.beta,
-        p=traj.body_rates[:, 0],
-        q=traj.body_rates[:, 1],
-        r=traj.body_rates[:, 2],
-        roll=traj.euler[:, 2],
-        pitch=traj.euler[:, 1],
-        yaw=traj.euler[:, 0],
-        ax=f[:, 0],
-        ay=f[:, 1],
-        az=f[:, 2],
-        altitude=traj.altitude,
-    )
-    return model, ts, {k: np.asarray(v, float) for k, v in signals.items()}
+    clean = FlightLog.from_trajectory(traj, model=model, controls=schedule)
+    return model, ts, dict(clean.signals)
 
 
 def noisy(ts, signals, seed):
@@ -166,9 +145,6 @@ def main():
     model, ts, signals = make_log(args.duration)
     print(f"log: {ts.size} samples over {ts[-1]:.0f} s, made in {time.perf_counter() - t0:.1f} s")
     truth = {n: float(getattr(model.aircraft.aero, n)) for n in PARAMS}
-    start = jax.tree.map(lambda x: x, model)
-    import equinox as eqx
-
     start = eqx.tree_at(
         lambda m: [getattr(m.aircraft.aero, n) for n in PARAMS],
         model,

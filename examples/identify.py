@@ -28,7 +28,6 @@ import numpy as np  # noqa: E402
 
 import jaxaero as ja  # noqa: E402
 from jaxaero import identify  # noqa: E402
-from jaxaero._identify_output import specific_force  # noqa: E402
 from jaxaero.controls import Schedule  # noqa: E402
 from jaxaero.io import FlightLog  # noqa: E402
 
@@ -64,17 +63,8 @@ def flight_log(duration, rate, seed):
         ),
     )  # fmt: skip
     traj = ja.simulate(model, trim.state, t1=t[-1], ts=t, controls=schedule, rtol=1e-9, atol=1e-9)
-    f = jax.vmap(lambda tt, y: specific_force(model, tt, y, ja.wind.Calm(), schedule))(
-        traj.ts, traj.state
-    )
-    v = schedule.values
-    clean = dict(
-        elevator=v.elevator, aileron=v.aileron, rudder=v.rudder, throttle=v.throttle,
-        airspeed=traj.airspeed, alpha=traj.alpha, beta=traj.beta,
-        p=traj.body_rates[:, 0], q=traj.body_rates[:, 1], r=traj.body_rates[:, 2],
-        roll=traj.euler[:, 2], pitch=traj.euler[:, 1], yaw=traj.euler[:, 0],
-        ax=f[:, 0], ay=f[:, 1], az=f[:, 2], altitude=traj.altitude,
-    )  # fmt: skip
+    # What ideal sensors read (accelerometers from the model's forces), then sensor noise.
+    clean = FlightLog.from_trajectory(traj, model=model, controls=schedule).signals
     rng = np.random.default_rng(seed)
     noisy = {
         k: np.asarray(x) + (NOISE[k] * rng.standard_normal(t.shape) if k in NOISE else 0.0)

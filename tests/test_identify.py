@@ -167,8 +167,14 @@ def with_coefficients(model, values: dict):
 
 
 @pytest.fixture(scope="module")
-def synthetic():
-    """The noise-free flight of the true model: time and signals (SI)."""
+def synthetic(synthetic_flight):
+    """The noise-free flight of the true model: model, time and signals (SI)."""
+    return synthetic_flight[:3]
+
+
+@pytest.fixture(scope="module")
+def synthetic_flight():
+    """The noise-free flight of the true model: model, time, signals, trajectory, schedule."""
     aircraft = glider(AEROBATIC)
     model = ja.SixDofSequential(aircraft)
     alpha, gamma, elevator0 = glide_trim(AEROBATIC)
@@ -214,7 +220,29 @@ def synthetic():
         az=qs_m * c.cz,
         altitude=traj.altitude,
     )
-    return model, ts, {k: np.asarray(v, float) for k, v in signals.items()}
+    return model, ts, {k: np.asarray(v, float) for k, v in signals.items()}, traj, schedule
+
+
+def test_log_from_trajectory(synthetic_flight):
+    """``FlightLog.from_trajectory`` reads what the fixture computes independently.
+
+    The fixture's accelerometers come from ``LinearAero.body_coefficients`` and the
+    dynamic pressure directly; ``from_trajectory`` evaluates the model's own forces
+    (``identify``'s measurement model). Agreement to 1e-9 m/s² (rounding of the two
+    routes through the same coefficients) ties the two together; the other signals are the
+    trajectory's, passed through.
+    """
+    model, ts, signals, traj, schedule = synthetic_flight
+    log = FlightLog.from_trajectory(traj, model=model, controls=schedule, name="sim")
+    assert set(log.signals) == set(signals) | {"throttle"}
+    for k, v in signals.items():
+        np.testing.assert_allclose(log[k], v, rtol=0, atol=1e-9, err_msg=k)
+    np.testing.assert_array_equal(log.time, ts)
+    assert log.name == "sim"
+    pos = FlightLog.from_trajectory(traj, signals=["north", "v_down", "alpha"])
+    np.testing.assert_allclose(pos["north"], traj.position_ned[:, 0])
+    with pytest.raises(ValueError, match="accelerometers need model="):
+        FlightLog.from_trajectory(traj, signals=["az"])
 
 
 def noisy_log(ts, signals, seed, mask_fraction=0.0):

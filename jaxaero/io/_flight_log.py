@@ -179,6 +179,36 @@ class FlightLog:
     # --- readers ------------------------------------------------------------------------
 
     @classmethod
+    def from_trajectory(
+        cls,
+        trajectory: Any,
+        *,
+        model: Any = None,
+        controls: Any = None,
+        wind: Any = None,
+        signals: Iterable[str] | None = None,
+        name: str = "",
+    ) -> FlightLog:
+        """What ideal sensors read along a simulated flight (a ``jaxaero.simulate`` result).
+
+        Noise-free: add your sensor model to ``log.signals`` and build a new `FlightLog`
+        (as ``examples/identify.py`` does). Default ``signals``: the surfaces and
+        throttle actually applied (after saturation), airspeed, α, β, body rates, Euler
+        angles, accelerometers ``ax, ay, az`` (body-axis specific force: the aerodynamic
+        plus thrust force over mass, as ``identify`` predicts them) and altitude — those
+        the trajectory provides. Positions and velocities (``north … v_down``) only when
+        named. The accelerometers are evaluated from the model, so they need ``model``
+        (a 6-DoF model), and the ``controls`` and ``wind`` the flight was flown with.
+        Samples after a failed solve (``inf``) are masked.
+        """
+        from ._simulated import trajectory_signals
+
+        values = trajectory_signals(
+            trajectory, model=model, controls=controls, wind=wind, signals=signals
+        )
+        return cls(np.asarray(trajectory.ts), values, name=name)
+
+    @classmethod
     def from_dataframe(
         cls,
         df: Any,
