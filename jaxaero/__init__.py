@@ -7,6 +7,7 @@ from . import aircraft as aircraft
 from . import controls as controls
 from . import plotting as plotting
 from . import sampling as sampling
+from . import solvers as solvers
 from . import wind as wind
 from ._identify import IdentificationResult as IdentificationResult
 from ._identify import identify as identify
@@ -34,6 +35,7 @@ from .models import SixDofSequential as SixDofSequential
 from .models import SixDofState as SixDofState
 from .simulate import Trajectory as Trajectory
 from .simulate import simulate as simulate
+from .solvers import UnrolledTsit5 as UnrolledTsit5
 from .trim import TrimResult as TrimResult
 from .trim import trim as trim
 

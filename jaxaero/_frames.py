@@ -127,6 +127,49 @@ def quat_z(angle: Scalar) -> Quat:
     return jnp.stack([jnp.cos(h), z, z, jnp.sin(h)])
 
 
+# Products of 3-vectors and 3x3 matrices, written out component by component. Under
+# ``jax.vmap`` over thousands of flights, ``m @ v``, ``jnp.dot`` and ``jnp.cross`` on these
+# sizes become batched matrix products (library calls on CPU, with layout copies around
+# them); written out they are a few multiply-adds that XLA fuses with their neighbours.
+
+
+def dot3(a: Vec3, b: Vec3) -> Scalar:
+    """``a · b`` of two 3-vectors."""
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+def matvec3(m: Mat3, v: Vec3) -> Vec3:
+    """``m @ v`` for a 3x3 matrix and a 3-vector."""
+    return m[:, 0] * v[0] + m[:, 1] * v[1] + m[:, 2] * v[2]
+
+
+def rmatvec3(m: Mat3, v: Vec3) -> Vec3:
+    """``m.T @ v`` for a 3x3 matrix and a 3-vector."""
+    return m[0] * v[0] + m[1] * v[1] + m[2] * v[2]
+
+
+def cross3(a: Vec3, b: Vec3) -> Vec3:
+    """``a × b`` of two 3-vectors."""
+    return jnp.stack(
+        [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+    )
+
+
+def matmul3(a: Mat3, b: Mat3) -> Mat3:
+    """``a @ b`` for two 3x3 matrices."""
+    return a[:, 0:1] * b[0:1, :] + a[:, 1:2] * b[1:2, :] + a[:, 2:3] * b[2:3, :]
+
+
+def matmul3_nt(a: Mat3, b: Mat3) -> Mat3:
+    """``a @ b.T`` for two 3x3 matrices."""
+    return a[:, 0:1] * b[:, 0][None] + a[:, 1:2] * b[:, 1][None] + a[:, 2:3] * b[:, 2][None]
+
+
+def norm3(v: Vec3) -> Scalar:
+    """Euclidean length of a 3-vector."""
+    return jnp.sqrt(dot3(v, v))
+
+
 def dcm_from_quat(q: Quat) -> Mat3:
     """Direction-cosine matrix ``M_ab`` of ``q_ab`` (P 45); ``v_a = M_ab v_b``.
 
@@ -167,7 +210,7 @@ def dcm_from_quat_normalized(q: Quat) -> Mat3:
     The models use this, so that a quaternion off unit norm by the integration
     error does not scale the velocity it rotates.
     """
-    return dcm_from_quat(q) / jnp.dot(q, q)
+    return dcm_from_quat(q) / (q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
 
 
 def quat_from_dcm(m: Mat3) -> Quat:
@@ -210,7 +253,7 @@ def quat_derivative(q: Quat, omega: Vec3, gain: Scalar = 0.0) -> Quat:
             -q2 * wx + q1 * wy + q0 * wz,
         ]
     )
-    eps = 1.0 - jnp.dot(q, q)
+    eps = 1.0 - (q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3)
     return 0.5 * xi_omega + gain * eps * q
 
 

@@ -117,7 +117,9 @@ def simulate(
     - ``model``: a flight model (``PointMassQuaternion``, ``PointMassAngles``, …).
     - ``y0``: its initial state, e.g. from ``model.initial_state(...)``.
     - ``t1``, ``t0``: final and initial time, s; ``t1 > t0``.
-    - ``wind``: a wind field (``jaxaero.wind``), default calm.
+    - ``wind``: a wind field (``jaxaero.wind``), default calm. Its ``prepared()``
+      form is what is integrated (per-field constants, such as the turbulence's
+      wave vectors, formed once per flight).
     - ``controls``: ``(t, state) -> inputs`` (a ``jaxaero.controls.Schedule``,
       any callable), constant inputs, or ``None`` (all inputs zero). Use the
       same callable object across calls to reuse the compiled code. A
@@ -125,7 +127,10 @@ def simulate(
       times, so that steps end on its kinks.
     - ``ts``: save times, s (default ``[t0, t1]``).
     - ``solver``: a diffrax solver, default ``diffrax.Tsit5()`` (adaptive
-      explicit Runge–Kutta 5(4)).
+      explicit Runge–Kutta 5(4)). For large vmapped batches of a small model
+      (point mass), ``jaxaero.UnrolledTsit5()`` is the same method, faster
+      under ``vmap`` (about 1.3x for 10 000 point-mass flights), at about twice
+      the compile time.
     - ``rtol``, ``atol``: tolerances of the PID step-size controller (state
       units: m, m/s, quaternion components; rad for angles).
     - ``dt0``: initial step, s (default chosen by diffrax).
@@ -222,6 +227,8 @@ def _simulate(
 ):
     t1 = eqx.error_if(t1, ~(t1 > t0), "simulate: t1 must be greater than t0.")
     y0 = model.check_state(y0)
+    # Per-field constants (e.g. turbulence wave vectors) once, not at every evaluation.
+    wind = wind.prepared()
     if throw:
         w0 = wind(model.earth.position_n(y0.position), t0)
         y0 = eqx.error_if(

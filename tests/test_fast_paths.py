@@ -5,15 +5,21 @@
 - the closed-form ``FrozenTurbulence.value_and_jacobian`` (and ``Sum``'s) against
   ``jax.jacfwd`` of the field;
 - ``simulate``'s end-points-only saving (default ``ts``) against the same flight saved
-  through a traced ``ts``, on success and on a step-budget failure.
+  through a traced ``ts``, on success and on a step-budget failure;
+- the written-out 3-vector products (``dot3``, ``matvec3``, …) against NumPy;
+- ``FrozenTurbulence.prepared()`` (``FourierModes``) against the field it prepares;
+- ``UnrolledTsit5`` against ``diffrax.Tsit5`` (the same method, its stages written out).
 """
 
+import diffrax
+import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
 
 import jaxaero as ja
+from jaxaero import _frames
 from jaxaero._frames import sincos
 
 
@@ -115,3 +121,110 @@ def test_end_points_saving_equals_traced_ts():
     assert np.all(np.isinf(np.asarray(short.position_ned[-1])))
     assert np.isinf(np.asarray(short.ts[-1]))
     np.testing.assert_array_equal(short.position_ned[0], ends.position_ned[0])
+
+
+def test_small_vector_products_equal_numpy():
+    rng = np.random.default_rng(3)
+    a, b = rng.normal(size=(2, 3))
+    m, n = rng.normal(size=(2, 3, 3))
+    cases = [
+        (_frames.dot3(a, b), a @ b),
+        (_frames.matvec3(m, a), m @ a),
+        (_frames.rmatvec3(m, a), m.T @ a),
+        (_frames.cross3(a, b), np.cross(a, b)),
+        (_frames.norm3(a), np.linalg.norm(a)),
+        (_frames.matmul3(m, n), m @ n),
+        (_frames.matmul3_nt(m, n), m @ n.T),
+    ]
+    for got, want in cases:
+        np.testing.assert_allclose(got, want, rtol=1e-14, atol=1e-15)
+
+
+def test_prepared_turbulence_is_the_same_field():
+    """Same wind, gradient and time partial to rounding (the products are formed in another
+    order), and the same derivatives with respect to the turbulence's own parameters."""
+    field = _turbulence() + ja.wind.LinearShear(wind_at_reference=(1.0, 2.0, 0.0),
+                                                gradient=(0.01, -0.02, 0.0))  # fmt: skip
+    prepared = field.prepared()
+    assert isinstance(prepared.fields[0], ja.wind.FourierModes)
+    points = jax.random.uniform(jax.random.PRNGKey(2), (20, 3), minval=-800.0, maxval=800.0)
+    times = jnp.linspace(0.0, 30.0, 20)
+    got_all = jax.vmap(prepared.value_and_jacobian)(points, times)
+    want_all = jax.vmap(field.value_and_jacobian)(points, times)
+    for got, want in zip(got_all, want_all, strict=True):
+        np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12 * np.max(np.abs(want)))
+    np.testing.assert_allclose(jax.vmap(prepared)(points, times), jax.vmap(field)(points, times),
+                               rtol=1e-12, atol=1e-13)  # fmt: skip
+
+    def wind_at(sigma, length_scale, prepare):
+        f = ja.wind.FrozenTurbulence(jax.random.PRNGKey(0), sigma, length_scale, num_modes=16,
+                                     kappa_range=(0.05, 20.0),
+                                     advection_ned=(3.0, -2.0, 0.0))  # fmt: skip
+        f = f.prepared() if prepare else f
+        return f.value_and_jacobian(points[0], times[3])
+
+    d_prepared = jax.jacfwd(wind_at, argnums=(0, 1))(1.7, 250.0, True)
+    d_plain = jax.jacfwd(wind_at, argnums=(0, 1))(1.7, 250.0, False)
+    for got, want in zip(jax.tree.leaves(d_prepared), jax.tree.leaves(d_plain), strict=True):
+        np.testing.assert_allclose(got, want, rtol=1e-11, atol=1e-12 * np.max(np.abs(want)))
+
+
+def _pm_flight():
+    model = ja.PointMassQuaternion(ja.aircraft.aerobatic())
+    wind = ja.wind.LinearShear(wind_at_reference=(3.0, 2.0, 0.0), gradient=(0.01, 0.0, 0.0),
+                               reference_altitude=1000.0) + ja.wind.TravellingGust(
+        amplitude=(1.0, 2.0, 4.0), direction=(1.0, 0.0, 0.0), length=120.0, speed=5.0,
+        start=200.0)  # fmt: skip
+    y0 = model.initial_state(position_ned=(0.0, 0.0, -1000.0), airspeed=90.0, wind=wind)
+    return model, wind, y0, ja.controls.half_cuban_eight()
+
+
+def test_unrolled_tsit5_is_diffrax_tsit5():
+    """Fixed steps: the same numbers to rounding, dense output (``ts`` between steps, from the
+    stacked stages) included. Adaptive, with the schedule's kinks as jump times (so the first
+    stage is re-evaluated after each): the same steps and the same trajectory to far below the
+    tolerance. Reverse-mode gradients through both agree."""
+    model, wind, y0, controls = _pm_flight()
+    ts = jnp.linspace(0.0, 16.0, 33)
+    kw = dict(t1=16.0, wind=wind, controls=controls, ts=ts)
+    fixed = dict(stepsize_controller=diffrax.ConstantStepSize(), dt0=0.07)
+    a = ja.simulate(model, y0, solver=diffrax.Tsit5(), **fixed, **kw)
+    b = ja.simulate(model, y0, solver=ja.UnrolledTsit5(), **fixed, **kw)
+    np.testing.assert_allclose(b.position_ned, a.position_ned, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(b.airspeed, a.airspeed, rtol=0, atol=1e-10)
+
+    jumps = diffrax.PIDController(rtol=1e-7, atol=1e-7, jump_ts=jnp.asarray(controls.times))
+    a = ja.simulate(model, y0, solver=diffrax.Tsit5(), stepsize_controller=jumps, **kw)
+    b = ja.simulate(model, y0, solver=ja.UnrolledTsit5(), stepsize_controller=jumps, **kw)
+    assert int(a.stats["num_steps"]) == int(b.stats["num_steps"])
+    np.testing.assert_allclose(b.position_ned, a.position_ned, rtol=0, atol=1e-6)
+
+    def final_north(shear_gradient, solver):
+        w = eqx.tree_at(lambda w: w.fields[0].gradient, wind, shear_gradient)
+        tr = ja.simulate(model, y0, t1=8.0, wind=w, controls=controls, solver=solver)
+        return tr.position_ned[-1, 0]
+
+    g0 = jnp.asarray([0.01, 0.0, 0.0])
+    ga = jax.grad(final_north)(g0, diffrax.Tsit5())
+    gb = jax.grad(final_north)(g0, ja.UnrolledTsit5())
+    np.testing.assert_allclose(gb, ga, rtol=1e-5, atol=1e-3)
+    assert np.all(np.isfinite(np.asarray(gb))) and np.any(np.asarray(gb) != 0)
+
+
+def test_unrolled_tsit5_batched_failure_is_per_flight():
+    """Under vmap with throw=False a flight that runs out of steps is flagged on its own."""
+    model, wind, y0, controls = _pm_flight()
+    gusts = jnp.asarray([[1.0, 2.0, 4.0], [1.0, 2.0, 40.0]])
+
+    def fly(amplitude, max_steps):
+        w = eqx.tree_at(lambda w: w.fields[1].amplitude, wind, amplitude)
+        tr = ja.simulate(model, y0, t1=16.0, wind=w, controls=controls, throw=False,
+                         max_steps=max_steps, solver=ja.UnrolledTsit5())  # fmt: skip
+        return tr.success, tr.stats["num_steps"]
+
+    ok, steps = jax.vmap(lambda a: fly(a, 4096))(gusts)
+    assert np.all(np.asarray(ok))
+    assert int(steps[1]) > int(steps[0])  # the strong gust needs more steps
+    budget = int((steps[0] + steps[1]) // 2)
+    ok, _ = jax.vmap(lambda a: fly(a, budget))(gusts)
+    assert np.asarray(ok).tolist() == [True, False]

@@ -17,7 +17,7 @@ import interpax
 import jax.numpy as jnp
 
 from .._custom_types import Array, Scalar
-from .._frames import dcm_b_abar
+from .._frames import dcm_b_abar, matvec3
 
 
 class AeroInput(NamedTuple):
@@ -73,7 +73,7 @@ class AbstractAero(eqx.Module):
 
 
 def _body_from_wind_axes(alpha, beta, cd, cy, cl, c_l, c_m, c_n) -> BodyCoefficients:
-    force_b = dcm_b_abar(alpha, beta) @ jnp.stack([-cd, cy, -cl])
+    force_b = matvec3(dcm_b_abar(alpha, beta), jnp.stack([-cd, cy, -cl]))
     zero = jnp.zeros_like(force_b[0])
     return BodyCoefficients(force_b[0], force_b[1], force_b[2], c_l + zero, c_m + zero, c_n + zero)
 

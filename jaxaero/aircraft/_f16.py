@@ -69,9 +69,9 @@ class F16Aero(AbstractAero):
         zero = jnp.zeros_like(jnp.asarray(alpha))
         air = AeroInput(alpha, beta, zero + 100.0, mach, zero, zero, zero, zero, zero, zero, zero)
         c = self.body_coefficients(air, 1.0, 1.0)
-        from .._frames import dcm_b_abar
+        from .._frames import dcm_b_abar, rmatvec3
 
-        f_abar = dcm_b_abar(alpha, beta).T @ jnp.stack([c.cx, c.cy, c.cz])
+        f_abar = rmatvec3(dcm_b_abar(alpha, beta), jnp.stack([c.cx, c.cy, c.cz]))
         return -f_abar[0], f_abar[1], -f_abar[2]
 
     def in_range(self, air: AeroInput):

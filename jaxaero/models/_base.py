@@ -15,7 +15,7 @@ import numpy as np
 
 from .._checks import concrete
 from .._custom_types import Array, Mat3, Scalar, Vec3
-from .._frames import sincos, velocity_angles
+from .._frames import cross3, matvec3, rmatvec3, sincos, velocity_angles
 from ..aircraft import Aircraft
 from ..atmosphere import US76, AtmosphereState
 from ..earth import AbstractEarth, FlatEarth
@@ -130,7 +130,7 @@ def translational(
             wind, position_n, t, v_a_o, dcm_o_n, transport, gradient=gradient, air_relative=True
         )
     else:
-        v_k_o = v_a_o + dcm_o_n @ wind(position_n, jnp.asarray(t, position.dtype))
+        v_k_o = v_a_o + matvec3(dcm_o_n, wind(position_n, jnp.asarray(t, position.dtype)))
         transport = earth.transport_rate_o(position, v_k_o)
         wk = path_kinematics(
             wind, position_n, t, v_k_o, dcm_o_n, transport, gradient=gradient, air_relative=False
@@ -142,8 +142,8 @@ def translational(
     force_abar, aux = force_abar_fn(context)
     specific_o = earth.gravity_o(position) - wk.derivative_o
     if not earth.is_flat:
-        specific_o = specific_o - jnp.cross(2.0 * earth_rate + transport, v_k_o)
-    accel_abar = force_abar / model.aircraft.mass + dcm_o_abar.T @ specific_o
+        specific_o = specific_o - cross3(2.0 * earth_rate + transport, v_k_o)
+    accel_abar = force_abar / model.aircraft.mass + rmatvec3(dcm_o_abar, specific_o)
     return Translational(accel_abar, v_k_o, context, force_abar, position_n, aux)
 
 

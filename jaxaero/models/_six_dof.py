@@ -7,15 +7,21 @@ import numpy as np
 
 from .._custom_types import Array
 from .._frames import (
+    cross3,
     dcm_b_abar,
     dcm_from_quat_normalized,
+    dot3,
     euler_from_quat,
+    matmul3_nt,
+    matvec3,
+    norm3,
     quat_derivative,
     quat_from_aero_angles,
     quat_from_euler,
     quat_mul,
     quat_y,
     quat_z,
+    rmatvec3,
     sincos,
 )
 from ..aircraft import Aircraft
@@ -152,7 +158,7 @@ def forces_and_moments(
     )
     force_b = aero_force_b + jnp.stack([thrust, jnp.zeros_like(thrust), jnp.zeros_like(thrust)])
     moment_b = qs * jnp.stack([aircraft.span * c.cl, aircraft.chord * c.cm, aircraft.span * c.cn])
-    moment_b = moment_b - jnp.cross(aircraft.cg.astype(moment_b.dtype), aero_force_b)
+    moment_b = moment_b - cross3(aircraft.cg.astype(moment_b.dtype), aero_force_b)
     return force_b, moment_b, aircraft.aero.in_range(air)
 
 
@@ -162,12 +168,13 @@ def rotational_acceleration(aircraft: Aircraft, omega_ib_b, moment_b) -> Array:
     if aircraft.propulsion is not None:
         h = h.at[0].set(aircraft.propulsion.angular_momentum)
     inertia = aircraft.inertia
-    rhs = moment_b - jnp.cross(omega_ib_b, inertia @ omega_ib_b + h)
+    rhs = moment_b - cross3(omega_ib_b, matvec3(inertia, omega_ib_b) + h)
     # Closed-form 3×3 inverse (adjugate / determinant): a LAPACK solve per evaluation is
     # slow in large CPU batches (OpenBLAS threads spin; measured 10-30x on 1000 flights).
     a, b, c = inertia[0], inertia[1], inertia[2]
-    adjugate = jnp.stack([jnp.cross(b, c), jnp.cross(c, a), jnp.cross(a, b)], axis=1)
-    return adjugate @ rhs / jnp.dot(a, jnp.cross(b, c))
+    bc = cross3(b, c)
+    # adjugate = [b×c, c×a, a×b] as columns.
+    return (bc * rhs[0] + cross3(c, a) * rhs[1] + cross3(a, b) * rhs[2]) / dot3(a, bc)
 
 
 def _engine_rate(aircraft, engine, throttle):
@@ -180,7 +187,7 @@ def _body_rates_inertial(model, position, v_k_o, dcm_b_o, body_rates):
     """``ω^IB_B`` from rates relative to local NED, ``ω^OB_B`` (P 28, 29)."""
     earth = model.earth
     frame_rate = earth.earth_rate_o(position) + earth.transport_rate_o(position, v_k_o)
-    return jnp.asarray(body_rates, position.dtype) + dcm_b_o @ frame_rate
+    return jnp.asarray(body_rates, position.dtype) + matvec3(dcm_b_o, frame_rate)
 
 
 class _SixDofCommon(AbstractModel):
@@ -263,10 +270,12 @@ class SixDofSequential(_SixDofCommon):
         inputs = saturate(self.aircraft, _inputs(controls, t, state))
         dcm_o_abar = dcm_from_quat_normalized(state.q_o_abar)
         dcm_b_a = dcm_b_abar(state.alpha, state.beta)
-        dcm_b_o = dcm_b_a @ dcm_o_abar.T
+        dcm_b_o = matmul3_nt(dcm_b_a, dcm_o_abar)
 
         def force_fn(ctx):
-            omega_ob_b = state.body_rates - dcm_b_o @ (ctx.earth_rate_o + ctx.transport_rate_o)
+            omega_ob_b = state.body_rates - matvec3(
+                dcm_b_o, ctx.earth_rate_o + ctx.transport_rate_o
+            )
             force_b, moment_b, in_range = forces_and_moments(
                 self.aircraft,
                 inputs,
@@ -277,7 +286,7 @@ class SixDofSequential(_SixDofCommon):
                 dcm_b_o,
                 state.engine,
             )
-            return dcm_b_a.T @ force_b, (force_b, moment_b, omega_ob_b, in_range)
+            return rmatvec3(dcm_b_a, force_b), (force_b, moment_b, omega_ob_b, in_range)
 
         tr = translational(
             self, t, state.position, state.airspeed, dcm_o_abar, force_fn, wind, gradient=True
@@ -288,7 +297,7 @@ class SixDofSequential(_SixDofCommon):
         inputs, _, dcm_b_a, tr = self._evaluate(t, state, wind, controls)
         _, moment_b, omega_ob_b, _ = tr.aux
         dv, omega_y, omega_z = flight_path_rates(tr.accel_abar, state.airspeed)
-        omega_ob_a = dcm_b_a.T @ omega_ob_b
+        omega_ob_a = rmatvec3(dcm_b_a, omega_ob_b)
         pitch_gap = omega_ob_a[1] - omega_y
         sin_beta, cos_beta = sincos(state.beta)
         alpha_dot = pitch_gap / cos_beta
@@ -474,30 +483,30 @@ class SixDofReference(_SixDofCommon):
         inputs = saturate(self.aircraft, _inputs(controls, t, state))
         dcm_o_b = dcm_from_quat_normalized(state.q_o_b)
         dcm_b_o = dcm_o_b.T
-        v_k_o = dcm_o_b @ state.velocity_b
+        v_k_o = matvec3(dcm_o_b, state.velocity_b)
         position_n = earth.position_n(state.position)
         dcm_o_n = earth.dcm_o_n(state.position)
         transport = earth.transport_rate_o(state.position, v_k_o)
         earth_rate = earth.earth_rate_o(state.position)
         # Gradient only for the air's rotation (damping); the total derivative is not used.
         wk = path_kinematics(wind, position_n, t, v_k_o, dcm_o_n, transport, gradient=True)
-        v_a_b = state.velocity_b - dcm_b_o @ wk.wind_o
-        airspeed = jnp.linalg.norm(v_a_b)
+        v_a_b = state.velocity_b - matvec3(dcm_b_o, wk.wind_o)
+        airspeed = norm3(v_a_b)
         alpha = jnp.arctan2(v_a_b[2], v_a_b[0])
         beta = jnp.arctan2(v_a_b[1], jnp.hypot(v_a_b[0], v_a_b[2]))
         air, mach, qbar, altitude = air_data(self, state.position, airspeed)
         ctx = FlightContext(air, mach, qbar, airspeed, altitude, wk, earth_rate, transport)
-        omega_ob_b = state.body_rates - dcm_b_o @ (earth_rate + transport)
+        omega_ob_b = state.body_rates - matvec3(dcm_b_o, earth_rate + transport)
         force_b, moment_b, in_range = forces_and_moments(
             self.aircraft, inputs, alpha, beta, ctx, omega_ob_b, dcm_b_o, state.engine
         )
         specific_o = earth.gravity_o(state.position)
         if not earth.is_flat:
-            specific_o = specific_o - jnp.cross(2.0 * earth_rate + transport, v_k_o)
+            specific_o = specific_o - cross3(2.0 * earth_rate + transport, v_k_o)
         accel_b = (
             force_b / self.aircraft.mass
-            + dcm_b_o @ specific_o
-            - jnp.cross(omega_ob_b, state.velocity_b)
+            + matvec3(dcm_b_o, specific_o)
+            - cross3(omega_ob_b, state.velocity_b)
         )
         tr = _PathLike(position_n, v_k_o, wk, mach)
         return _ReferenceTerms(

@@ -15,6 +15,7 @@ from ._kinematics import half_curl as half_curl
 from ._kinematics import kinematics as kinematics
 from ._shear import LinearShear as LinearShear
 from ._shear import LogShear as LogShear
+from ._turbulence import FourierModes as FourierModes
 from ._turbulence import FrozenTurbulence as FrozenTurbulence
 from ._turbulence import energy_spectrum as energy_spectrum
 from ._turbulence import mil_spec_turbulence as mil_spec_turbulence

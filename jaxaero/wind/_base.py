@@ -48,6 +48,16 @@ class AbstractWindField(eqx.Module):
         gradient, partial_t = jax.jacfwd(self, argnums=(0, 1))(position_n, t)
         return self(position_n, t), gradient, partial_t
 
+    def prepared(self) -> "AbstractWindField":
+        """The same field in a form for repeated evaluation (``simulate`` calls this once).
+
+        Fields whose evaluation repeats work that depends on their parameters only
+        (``FrozenTurbulence``: each mode's wave vector and velocity amplitude) return an
+        equivalent field with that work done once; the result is a function of this
+        field's leaves, so gradients and ``vmap`` pass through it. Default: ``self``.
+        """
+        return self
+
     def __add__(self, other: "AbstractWindField") -> "Sum":
         if not isinstance(other, AbstractWindField):
             return NotImplemented
@@ -66,6 +76,9 @@ class Sum(AbstractWindField):
         for field in self.fields[1:]:
             total = total + field(position_n, t)
         return total
+
+    def prepared(self) -> "Sum":
+        return Sum(tuple(field.prepared() for field in self.fields))
 
     def value_and_jacobian(self, position_n: Vec3, t: Scalar) -> tuple[Vec3, Mat3, Vec3]:
         wind, gradient, partial_t = self.fields[0].value_and_jacobian(position_n, t)

@@ -5,6 +5,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from .._custom_types import Scalar, Vec3, VecLike
+from .._frames import dot3, norm3
 from ._base import AbstractWindField
 from ._shear import _concrete, _require_positive, _require_shape
 
@@ -89,6 +90,6 @@ class TravellingGust(AbstractWindField):
             raise ValueError("TravellingGust(direction=...) must be a non-zero 3-vector.")
 
     def __call__(self, position_n: Vec3, t: Scalar) -> Vec3:
-        unit = self.direction / jnp.linalg.norm(self.direction)
-        s = jnp.dot(unit, position_n) - self.start - self.speed * t
+        unit = self.direction / norm3(self.direction)
+        s = dot3(unit, position_n) - self.start - self.speed * t
         return self.amplitude * _one_minus_cos(s / self.length)

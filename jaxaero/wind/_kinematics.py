@@ -21,6 +21,7 @@ import jax
 import jax.numpy as jnp
 
 from .._custom_types import Array, Mat3, Scalar, Vec3
+from .._frames import cross3, matvec3, rmatvec3
 from ._base import AbstractWindField
 
 
@@ -78,18 +79,18 @@ def path_kinematics(
     else:
         wind_n = field(position_n, t)
     if air_relative:
-        velocity_o = velocity_o + dcm_o_n @ wind_n
-    velocity_n = dcm_o_n.T @ velocity_o
+        velocity_o = velocity_o + matvec3(dcm_o_n, wind_n)
+    velocity_n = rmatvec3(dcm_o_n, velocity_o)
     if gradient:
-        rate_n = partial_t_n + gradient_n @ velocity_n
+        rate_n = partial_t_n + matvec3(gradient_n, velocity_n)
         rotation_n = half_curl(gradient_n)
-        rotation_o = dcm_o_n @ rotation_n
+        rotation_o = matvec3(dcm_o_n, rotation_n)
     else:
         # The primal of this jvp is the evaluation above; XLA merges the two.
         _, rate_n = jax.jvp(field, (position_n, t), (velocity_n, jnp.ones_like(t)))
         gradient_n = partial_t_n = rotation_n = rotation_o = None
-    wind_o = dcm_o_n @ wind_n
-    derivative_o = dcm_o_n @ rate_n - jnp.cross(transport_rate_o, wind_o)
+    wind_o = matvec3(dcm_o_n, wind_n)
+    derivative_o = matvec3(dcm_o_n, rate_n) - cross3(transport_rate_o, wind_o)
     return WindKinematics(
         wind_n, wind_o, velocity_o, derivative_o, gradient_n, partial_t_n, rotation_n, rotation_o
     )
@@ -145,4 +146,4 @@ def kinematics(
 
 def aerodynamic_rates(omega_ob_b: Vec3, dcm_b_o: Mat3, rotation_o: Vec3) -> Array:
     """Aerodynamic body rates ``(p, q, r)_A = ω^OB_B − M_BO ω_W`` (P 24), rad/s."""
-    return omega_ob_b - dcm_b_o @ rotation_o
+    return omega_ob_b - matvec3(dcm_b_o, rotation_o)

@@ -21,7 +21,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from .._custom_types import Array, Mat3, Scalar, Vec3
-from .._frames import sincos
+from .._frames import matvec3, sincos
 from ._base import AbstractWindField
 from ._shear import _concrete, _require_positive, _require_shape
 
@@ -276,6 +276,18 @@ class FrozenTurbulence(AbstractWindField):
         sigma, length_scale = mil_spec_turbulence(intensity, altitude)
         return cls(key, sigma, length_scale, **kwargs)
 
+    def prepared(self) -> "FourierModes":
+        r"""The same field as a plain sum of modes: wave vectors $\mathbf k_n$ and velocity
+        amplitudes $\mathbf a_n$ formed once (``simulate`` calls this before integrating),
+        so each evaluation reads fewer numbers and does no division."""
+        wavenumber = self.kappa / self.length_scale
+        return FourierModes(
+            wave_vector=self.wave_direction * wavenumber,
+            mode_velocity=self.velocity_direction * (self.sigma * self.amplitude),
+            phase=self.phase,
+            advection_ned=self.advection_ned,
+        )
+
     def resolved_variance_fraction(self) -> Array:
         r"""$\tfrac16\sum_n\alpha_n^2$: this realisation's share of $\tfrac32\sigma^2$."""
         return jnp.sum(self.amplitude**2, axis=-1) / 6.0
@@ -314,4 +326,41 @@ class FrozenTurbulence(AbstractWindField):
         mode = self.velocity_direction * amplitude  # a_n, (3, N)
         wave = self.wave_direction * wavenumber  # k_n, (3, N)
         gradient = -jnp.sum((mode * sin)[:, None, :] * wave[None, :, :], axis=-1)
-        return wind, gradient, -gradient @ self.advection_ned
+        return wind, gradient, -matvec3(gradient, self.advection_ned)
+
+
+class FourierModes(AbstractWindField):
+    r"""A frozen sum of Fourier modes, $V(r, t) = \sum_n \mathbf a_n\cos(\mathbf k_n\cdot(r - Ut)
+    + \phi_n)$: what ``FrozenTurbulence.prepared()`` returns (the same field, its
+    per-mode products formed once).
+
+    **Arguments** (one column per mode, as in ``FrozenTurbulence``):
+
+    - ``wave_vector``: $\mathbf k_n$, rad/m, shape (3, N).
+    - ``mode_velocity``: $\mathbf a_n$, m/s, shape (3, N).
+    - ``phase``: $\phi_n$, rad, shape (N,).
+    - ``advection_ned``: $U$, m/s, shape (3,).
+    """
+
+    wave_vector: Array
+    mode_velocity: Array
+    phase: Array
+    advection_ned: Array
+
+    def _phases(self, position_n: Vec3, t: Scalar):
+        moved = position_n - self.advection_ned * t
+        k = self.wave_vector
+        return sincos(k[0] * moved[0] + k[1] * moved[1] + k[2] * moved[2] + self.phase)
+
+    def __call__(self, position_n: Vec3, t: Scalar) -> Vec3:
+        _, cos = self._phases(position_n, t)
+        return jnp.sum(self.mode_velocity * cos, axis=-1)
+
+    def value_and_jacobian(self, position_n: Vec3, t: Scalar) -> tuple[Vec3, Mat3, Vec3]:
+        """Closed form, as ``FrozenTurbulence.value_and_jacobian``."""
+        sin, cos = self._phases(position_n, t)
+        wind = jnp.sum(self.mode_velocity * cos, axis=-1)
+        gradient = -jnp.sum(
+            (self.mode_velocity * sin)[:, None, :] * self.wave_vector[None, :, :], axis=-1
+        )
+        return wind, gradient, -matvec3(gradient, self.advection_ned)
