@@ -6,7 +6,9 @@ entered level at 90 m/s and 1 000 m (flat Earth). The Half-Cuban Eight's
 schedule ends at t = 15.95 s; a ``Schedule`` holds its last values, so the
 flight goes on in (phugoid-perturbed) level flight at alpha = 0.038 rad, full
 throttle, until t = 60 s. For N wind fields the N flights are ONE ``jax.vmap``
-of a jitted ``jaxaero.simulate`` (``throw=False``, Tsit5, PID controller with the
+of a jitted ``jaxaero.simulate`` (``throw=False``, ``jaxaero.UnrolledTsit5`` -- diffrax's
+Tsit5 with its stages written out; ``--solver tsit5`` for ``diffrax.Tsit5`` itself, which
+the diagnostics also time --, PID controller with the
 schedule's breakpoints as step times (``step_ts``, simulate's default), rtol = atol =
 1e-6 by default, saving only t = 0 and t = 60 s).
 
@@ -115,6 +117,13 @@ def parse_args(argv=None):
         help="extra rounds of one solve then the ceiling's calls, interleaved, per row; the best "
         "of all runs of each is reported (default 4; quick: 0)",
     )
+    p.add_argument(
+        "--solver",
+        choices=("unrolled", "tsit5"),
+        default="unrolled",
+        help="jaxaero.UnrolledTsit5 (default) or diffrax.Tsit5: the same method, stages written "
+        "out or in diffrax's generic stage loop",
+    )
     p.add_argument("--rtol", type=float, default=1e-6)
     p.add_argument("--atol", type=float, default=1e-6)
     p.add_argument(
@@ -193,6 +202,7 @@ T1 = 60.0  # s of flight
 ENTRY_ALTITUDE = 1000.0  # m
 ENTRY_SPEED = 90.0  # m/s
 EVALS_PER_STEP = 6  # Tsit5: 7 stages, first same as last
+SOLVERS = {"unrolled": lambda: ja.UnrolledTsit5(), "tsit5": lambda: diffrax.Tsit5()}
 TURB_LENGTH = 300.0  # m
 TURB_KAPPA = (0.05, 20.0)  # k L: wavelengths 2 pi L / kappa = 38 km ... 94 m
 FAMILIES = ("shear+gust", "+turbulence")
@@ -331,6 +341,7 @@ def make_fly(
     dt0=None,
     max_steps=16384,
     devices=1,
+    solver=None,
 ):
     """``jit(vmap(simulate))`` over wind fields; with ``devices > 1`` inside ``shard_map`` over
     the host devices (one independent solver loop per device, no cross-device traffic)."""
@@ -349,6 +360,7 @@ def make_fly(
             stepsize_controller=stepsize_controller,
             dt0=dt0,
             max_steps=max_steps,
+            solver=SOLVERS[ARGS.solver]() if solver is None else solver,
         )
         return dict(
             final_position=tr.position_ned[-1],
@@ -593,6 +605,9 @@ def ceiling(family, dtype_name, n, winds64_all, states64, sharded=True, solve=No
     model, controls = cast_floats(MODEL, dtype), cast_floats(CONTROLS, dtype)
     t, y = cast_floats(take(states64, slice(0, n)), dtype)
     w = cast_floats(take(winds64_all, slice(0, n)), dtype)
+    # The fields as simulate integrates them (wind.prepared(): turbulence wave vectors formed
+    # once per flight), so that the ceiling is the vector field the solver really evaluates.
+    w = jax.jit(jax.vmap(lambda f: f.prepared()))(w)
     (t, y, w), _ = shard((t, y, w), n, sharded)
     vf = make_vf(model, controls)
     dy = block(vf(t, y, w))
@@ -766,7 +781,8 @@ def main():
     n_all = max(max(sizes), args.scipy_n)
     log(
         f"jaxaero benchmark: PointMassQuaternion(aerobatic()), Half-Cuban Eight then level flight, "
-        f"{T1:.0f} s; Tsit5 rtol={args.rtol:g} atol={args.atol:g}; saved ts={TS.tolist()}"
+        f"{T1:.0f} s; {type(SOLVERS[args.solver]()).__name__} rtol={args.rtol:g} "
+        f"atol={args.atol:g}; saved ts={TS.tolist()}"
     )
     log(
         f"jax {jax.__version__}, diffrax {diffrax.__version__}, scipy {scipy.__version__}, "
@@ -902,6 +918,13 @@ def main():
                         rtol=args.rtol, atol=args.atol, jump_ts=np.asarray(CONTROLS.times)
                     )
                 ),
+                True,
+                None,
+            ),
+            (
+                "the other solver: "
+                + ("diffrax.Tsit5 (stage loop)" if ARGS.solver == "unrolled" else "UnrolledTsit5"),
+                dict(solver=SOLVERS["tsit5" if ARGS.solver == "unrolled" else "unrolled"]()),
                 True,
                 None,
             ),

@@ -30,8 +30,19 @@ the integral controller pcoeff = 0, icoeff = 1: on this flight it rejects a quar
 of its steps, and at the same tolerance takes ~8 % more steps for a ~5x larger
 final-position error). The batch is split over one XLA host device per core
 (``--xla_force_host_platform_device_count``, ``jax.shard_map``), so that both
-jaxaero and JSBSim use all cores. Printed: compile time, run time,
-flights/s, mean and max steps, success count.
+jaxaero and JSBSim use all cores, and each device flies its share as
+``jax.lax.map(..., batch_size=--chunk)`` over vmapped chunks of 500 flights
+(still one jitted program over the whole batch): at 5 000 flights per device
+the turbulence modes alone (about 2.3 kB per flight) overflow a core's 2 MB L2
+cache and every stage of every step streams them from memory, which made the
+N = 10 000 batch ~1.5x slower per flight than N = 1 000. A row at N = 10 000
+with one plain vmap per device (``--chunk 0`` for all rows) shows that cost.
+``simulate`` evaluates ``wind.prepared()`` once per flight (the turbulence's
+wave vectors and mode velocities formed once, not at every evaluation).
+Solver: ``diffrax.Tsit5`` (``--solver unrolled``: ``jaxaero.UnrolledTsit5``,
+the same method with its stages written out, which speeds up the point-mass
+benchmark ~1.3x but not this larger vector field). Printed: compile time, run
+time, flights/s, mean and max steps, success count.
 
 **Tolerance.** The accuracy needed is stated as a requirement: final position
 within ``--accuracy`` metres (default 1 m over the ~9.1 km flown, about 1e-4
@@ -130,6 +141,20 @@ def parse_args(argv=None):
     p.add_argument("--jsbsim-flights", type=int, default=None, help="JSBSim flights (wind)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument(
+        "--chunk",
+        type=int,
+        default=500,
+        help="flights per vmapped chunk on each device (jax.lax.map(..., batch_size=chunk) "
+        "inside the shard_map; 0: one vmap per device)",
+    )
+    p.add_argument(
+        "--solver",
+        choices=("tsit5", "unrolled"),
+        default="tsit5",
+        help="diffrax.Tsit5 (default) or jaxaero.UnrolledTsit5 (the same method, stages "
+        "written out: faster for the point mass, not for this larger vector field)",
+    )
+    p.add_argument(
         "--controller",
         choices=("pi", "i"),
         default="pi",
@@ -142,6 +167,9 @@ def parse_args(argv=None):
 #: (pcoeff, icoeff) of the step-size controller, set from --controller in main().
 CONTROLLER = {"pi": (0.2, 0.4), "i": (0.0, 1.0)}
 _GAINS = list(CONTROLLER["pi"])
+#: The Runge-Kutta solver (the same Tsit5 method either way), set from --solver in main().
+SOLVERS = {"unrolled": lambda: ja.solvers.UnrolledTsit5(), "tsit5": lambda: diffrax.Tsit5()}
+_SOLVER = ["tsit5"]
 
 
 # ============================================================================================
@@ -456,6 +484,22 @@ def sharded(fn, *replicated):
     )
 
 
+def sharded_chunks(fn, chunk):
+    """``sharded(fn)`` with each device's share flown as ``lax.map`` over vmapped chunks.
+
+    ``jax.lax.map(fn, winds, batch_size=chunk)``: still one jitted program over the whole
+    batch, but each device integrates ``chunk`` flights at a time. At 5 000 flights per
+    device the solver's and the wind fields' arrays (about 2.3 kB of turbulence modes per
+    flight alone) no longer fit the 2 MB L2 cache of a core, and every stage of every step
+    streams them from memory; 500 at a time they stay in cache (and each chunk's loop stops
+    at its own slowest flight instead of the device's).
+    """
+    body = lambda w: jax.lax.map(fn, w, batch_size=chunk)
+    return jax.jit(
+        jax.shard_map(body, mesh=mesh(), in_specs=P("batch"), out_specs=P("batch"), check_vma=False)
+    )
+
+
 def timed_compile(f, *args):
     t = time.perf_counter()
     compiled = f.lower(*args).compile()
@@ -492,6 +536,7 @@ def final_outputs(model, y0, controls, wind, tol, max_steps=16384):
         throw=False,
         max_steps=max_steps,
         stepsize_controller=controller,
+        solver=SOLVERS[_SOLVER[0]](),
     )
     return dict(
         position=tr.position_ned[-1],
@@ -542,16 +587,26 @@ def accuracy_sweep(model, y0, controls, winds, tolerances, reference_tol, dtype_
     return rows, ref, compile_s
 
 
-def throughput(model, y0, controls, winds, tol, repeats, one_device=False):
+def throughput(model, y0, controls, winds, tol, repeats, one_device=False, chunk=0):
     n = jax.tree.leaves(winds)[0].shape[0]
     fn = lambda w: final_outputs(model, y0, controls, w, tol)
+    ndev = 1 if one_device else len(jax.devices())
+    per_dev = n // ndev
+    if not chunk or per_dev <= chunk or per_dev % chunk:
+        chunk = per_dev
     # one_device: plain jit(vmap) on XLA device 0 (XLA then uses its own intra-op threads).
-    f = jax.jit(jax.vmap(fn)) if one_device else sharded(fn)
+    if one_device:
+        f = jax.jit(jax.vmap(fn))
+    elif chunk < per_dev:
+        f = sharded_chunks(fn, chunk)
+    else:
+        f = sharded(fn)
     compiled, compile_s = timed_compile(f, winds)
     out, run_s = timed_run(compiled, winds, repeats=repeats, warm=repeats > 1)
     steps = np.asarray(out["num_steps"])
-    ndev = 1 if one_device else len(jax.devices())
     shard_max = steps.reshape(ndev, -1).max(axis=1)
+    # Every lane of a vmapped while loop steps until the slowest lane of its chunk is done.
+    lockstep = steps.reshape(-1, chunk).max(axis=1)
     pos = np.asarray(out["position"], np.float64)
     return dict(
         n=n,
@@ -563,6 +618,8 @@ def throughput(model, y0, controls, winds, tol, repeats, one_device=False):
         steps_mean=float(steps.mean()),
         steps_max=int(steps.max()),
         shard_max_steps=[int(s) for s in shard_max],
+        chunk=chunk,
+        lockstep_steps_mean=float(lockstep.mean()),
         rejected_mean=float(np.mean(out["rejected"])),
         success=int(np.sum(out["success"])),
         # Spread of the final positions over the wind fields (context for the accuracy).
@@ -706,7 +763,16 @@ def gradient_benchmark(model, y0, controls, winds, tol, repeats):
     def loss(tabs, wind):
         m = eqx.tree_at(lambda m: m.aircraft.aero.tables, model, tabs)
         tr = ja.simulate(
-            m, y0, t1=T_FINAL, ts=ts, wind=wind, controls=controls, rtol=tol, atol=tol, throw=False
+            m,
+            y0,
+            t1=T_FINAL,
+            ts=ts,
+            wind=wind,
+            controls=controls,
+            rtol=tol,
+            atol=tol,
+            throw=False,
+            solver=SOLVERS[_SOLVER[0]](),
         )
         return jnp.sum((tr.euler[:, 1] - theta_ref) ** 2)
 
@@ -758,6 +824,7 @@ def _fmt_run(r):
         f"run {r['run_s']:7.2f} s  {r['flights_per_s']:7.1f} flights/s  steps mean "
         f"{r['steps_mean']:.0f} (rejected {r['rejected_mean']:.0f}), max per device "
         f"{r['shard_max_steps']}  success {r['success']}/{r['n']}"
+        + (f"  chunks of {r['chunk']}/device" if r["chunk"] < r["n"] // len(jax.devices()) else "")
     )
 
 
@@ -816,10 +883,18 @@ def main(argv=None):
     sizes = [200] if quick else [1000, 10000]
     n_acc = 2 if quick else 8
     _GAINS[:] = CONTROLLER[args.controller]
-    print(f"step-size controller: PIDController(pcoeff={_GAINS[0]}, icoeff={_GAINS[1]})")
+    _SOLVER[0] = args.solver
+    chunk = 0 if quick else args.chunk
+    print(
+        f"step-size controller: PIDController(pcoeff={_GAINS[0]}, icoeff={_GAINS[1]}); solver "
+        f"{type(SOLVERS[args.solver]()).__name__}; "
+        + (f"{chunk} flights per vmapped chunk per device" if chunk else "one vmap per device")
+    )
     results["controller"] = dict(pcoeff=_GAINS[0], icoeff=_GAINS[1])
+    results["settings"].update(solver=args.solver, chunk=chunk)
     tolerances = [3e-4, 1e-4] if quick else [1e-3, 3e-4, 1e-4, 1e-5, 1e-6]
-    n_vf = 1000 if quick else 10000
+    # The vector field alone over as many states per device as the solve integrates at once.
+    n_vf = 1000 if quick else (ndev * chunk if chunk else 10000)
     big_winds = wind_batch(max(sizes + [n_vf]), args.seed, args.modes)
     n_jsb = args.jsbsim_flights or (4 if quick else 40)
 
@@ -882,13 +957,23 @@ def main(argv=None):
     )
 
     # ---- Throughput float64 ------------------------------------------------------------------
-    print(f"\n== jaxaero throughput: one vmap of jit(simulate), sharded over {ndev} devices ==")
+    print(
+        f"\n== jaxaero throughput: vmap of jit(simulate), sharded over {ndev} devices"
+        + (f", lax.map over chunks of {chunk} flights per device ==" if chunk else " ==")
+    )
     runs = []
     for n in sizes:
         w = jax.tree.map(lambda x, n=n: x[:n], big_winds)
-        r = throughput(model, y0, controls, w, tol64, repeats=2 if n <= 1000 else 1)
+        r = throughput(model, y0, controls, w, tol64, repeats=2 if n <= 1000 else 1, chunk=chunk)
         runs.append(r)
         print(_fmt_run(r), flush=True)
+    if not quick and chunk and max(sizes) // ndev > chunk:
+        n = max(sizes)
+        w = jax.tree.map(lambda x: x[:n], big_winds)
+        r = throughput(model, y0, controls, w, tol64, repeats=1)
+        r["note"] = "one vmap per device"
+        runs.append(r)
+        print(_fmt_run(r) + "  [one vmap per device, no chunks]", flush=True)
     if not quick:
         # Sensitivity to the tolerance (1e-6) and to the number of modes (2x), at N = 1000.
         w = jax.tree.map(lambda x: x[:1000], big_winds)
@@ -919,7 +1004,7 @@ def main(argv=None):
             f32_check = dict(f64_lines_by_op=ops, f64_arithmetic=arithmetic)
             for n in sizes:
                 w = cast(jax.tree.map(lambda x, n=n: x[:n], big_winds), np.float32)
-                r = throughput(m32, y32, c32, w, tol32, repeats=2 if n <= 1000 else 1)
+                r = throughput(m32, y32, c32, w, tol32, repeats=2 if n <= 1000 else 1, chunk=chunk)
                 runs.append(r)
                 print(_fmt_run(r), flush=True)
         print(
@@ -937,15 +1022,13 @@ def main(argv=None):
     # ---- Vector field alone ----------------------------------------------------------------
     print(f"\n== Batched vector field alone, N = {n_vf} states, {ndev} devices ==")
     tables = jax.tree.map(jnp.asarray, model.aircraft.aero.tables)
-    vf_rows = {
-        "float64": vector_field_breakdown(
-            model, y0, controls, jax.tree.map(lambda x: x[:n_vf], big_winds), tables, n_vf
-        )
-    }
+    # simulate evaluates wind.prepared() (the turbulence's wave vectors formed once): so here.
+    vf_winds = jax.vmap(lambda w: w.prepared())(jax.tree.map(lambda x: x[:n_vf], big_winds))
+    vf_rows = {"float64": vector_field_breakdown(model, y0, controls, vf_winds, tables, n_vf)}
     if not quick:
         with jax.enable_x64(False):
             m32, y32, c32 = (cast(t, np.float32) for t in (model, y0, controls))
-            w32 = cast(jax.tree.map(lambda x: x[:n_vf], big_winds), np.float32)
+            w32 = cast(vf_winds, np.float32)
             vf_rows["float32"] = vector_field_breakdown(
                 m32, y32, c32, w32, cast(tables, np.float32), n_vf
             )
@@ -967,10 +1050,7 @@ def main(argv=None):
         rate = vf_rows.get(r["dtype"], {}).get("vector field (turbulence + shear)")
         if rate is None:
             continue
-        per_dev = r["n"] / ndev
-        evals_lockstep = sum(
-            (s * 6 + 1 + len(DOUBLET_TIMES)) * per_dev for s in r["shard_max_steps"]
-        )
+        evals_lockstep = r["n"] * (r["lockstep_steps_mean"] * 6 + 1 + len(DOUBLET_TIMES))
         evals_useful = r["n"] * (r["steps_mean"] * 6 + 1 + len(DOUBLET_TIMES))
         vf_s = evals_lockstep / rate["evals_per_s"]
         a = dict(
