@@ -26,28 +26,19 @@ from jax import lax
 
 
 def _combine(y0, coefficients, ks):
-    """``y0 + sum_j coefficients[j] * ks[j]`` over pytrees, skipping zero coefficients."""
+    """``y0 + sum_j coefficients[j] * ks[j]`` over pytrees (``y0=None``: the sum alone),
+    skipping zero coefficients."""
     terms = [(float(c), k) for c, k in zip(coefficients, ks, strict=True) if c != 0]
 
     def leaf(y, *k):
-        out = y
+        out = None if y is None else y
         for (c, _), kj in zip(terms, k, strict=True):
-            out = out + c * kj
+            out = c * kj if out is None else out + c * kj
         return out
 
+    if y0 is None:
+        return jax.tree.map(lambda *k: leaf(None, *k), *(k for _, k in terms))
     return jax.tree.map(leaf, y0, *(k for _, k in terms))
-
-
-def _weighted_sum(coefficients, ks):
-    terms = [(float(c), k) for c, k in zip(coefficients, ks, strict=True) if c != 0]
-
-    def leaf(*k):
-        out = terms[0][0] * k[0]
-        for (c, _), kj in zip(terms[1:], k[1:], strict=True):
-            out = out + c * kj
-        return out
-
-    return jax.tree.map(leaf, *(k for _, k in terms))
 
 
 class UnrolledTsit5(diffrax.Tsit5):
@@ -81,8 +72,7 @@ class UnrolledTsit5(diffrax.Tsit5):
         refresh = eqxi.unvmap_any(first_step | made_jump)
         f0 = lax.cond(refresh, lambda: terms.vf(t0, y0, args), lambda: f0)
         ks = [terms.prod(f0, dt)]
-        fi = f0
-        yi = y0
+        fi = yi = None
         for a_row, c in zip(tableau.a_lower, tableau.c, strict=True):
             yi = _combine(y0, a_row, ks)
             ti = t1 if c == 1 else t0 + float(c) * dt
@@ -90,7 +80,7 @@ class UnrolledTsit5(diffrax.Tsit5):
             ks.append(terms.prod(fi, dt))
         # Tsit5's last stage is evaluated at y1 itself (its last tableau row is b_sol).
         y1 = yi
-        y_error = _weighted_sum(tableau.b_error, ks)
+        y_error = _combine(None, tableau.b_error, ks)
         k = jax.tree.map(lambda *x: jnp.stack(x), *ks)
         dense_info = dict(y0=y0, y1=y1, k=k)
         return y1, y_error, dense_info, (False, fi), diffrax.RESULTS.successful

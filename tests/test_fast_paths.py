@@ -7,7 +7,7 @@
 - ``simulate``'s end-points-only saving (default ``ts``) against the same flight saved
   through a traced ``ts``, on success and on a step-budget failure;
 - the written-out 3-vector products (``dot3``, ``matvec3``, …) against NumPy;
-- ``FrozenTurbulence.prepared()`` (``FourierModes``) against the field it prepares;
+- ``FrozenTurbulence`` through ``prepared()`` (``FourierModes``) against the NumPy formula;
 - ``UnrolledTsit5`` against ``diffrax.Tsit5`` (the same method, its stages written out).
 """
 
@@ -140,33 +140,49 @@ def test_small_vector_products_equal_numpy():
         np.testing.assert_allclose(got, want, rtol=1e-14, atol=1e-15)
 
 
-def test_prepared_turbulence_is_the_same_field():
-    """Same wind, gradient and time partial to rounding (the products are formed in another
-    order), and the same derivatives with respect to the turbulence's own parameters."""
-    field = _turbulence() + ja.wind.LinearShear(wind_at_reference=(1.0, 2.0, 0.0),
-                                                gradient=(0.01, -0.02, 0.0))  # fmt: skip
-    prepared = field.prepared()
-    assert isinstance(prepared.fields[0], ja.wind.FourierModes)
-    points = jax.random.uniform(jax.random.PRNGKey(2), (20, 3), minval=-800.0, maxval=800.0)
-    times = jnp.linspace(0.0, 30.0, 20)
-    got_all = jax.vmap(prepared.value_and_jacobian)(points, times)
-    want_all = jax.vmap(field.value_and_jacobian)(points, times)
-    for got, want in zip(got_all, want_all, strict=True):
-        np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12 * np.max(np.abs(want)))
-    np.testing.assert_allclose(jax.vmap(prepared)(points, times), jax.vmap(field)(points, times),
-                               rtol=1e-12, atol=1e-13)  # fmt: skip
+def test_turbulence_modes_against_numpy_formula():
+    """``FrozenTurbulence`` (evaluated through ``prepared()``, a ``FourierModes``) against the
+    defining sum σ Σ α_n ê_n cos((κ_n/L) k̂_n·(r − U t) + φ_n) in NumPy from the raw leaves,
+    and its derivatives with respect to σ and L against central differences."""
+    field = _turbulence()
+    assert isinstance(field.prepared(), ja.wind.FourierModes)
+    sum_field = field + ja.wind.LinearShear(wind_at_reference=(1.0, 2.0, 0.0),
+                                            gradient=(0.01, -0.02, 0.0))  # fmt: skip
+    assert isinstance(sum_field.prepared().fields[0], ja.wind.FourierModes)
+    points = np.asarray(jax.random.uniform(jax.random.PRNGKey(2), (20, 3), minval=-800.0,
+                                           maxval=800.0))  # fmt: skip
+    times = np.linspace(0.0, 30.0, 20)
 
-    def wind_at(sigma, length_scale, prepare):
+    def numpy_wind(sigma, length_scale, r, t):
+        k = np.asarray(field.kappa) / length_scale * np.asarray(field.wave_direction)  # (3, N)
+        theta = (r - np.asarray(field.advection_ned) * t) @ k + np.asarray(field.phase)
+        a = sigma * np.asarray(field.amplitude) * np.asarray(field.velocity_direction)
+        return a @ np.cos(theta)
+
+    want = np.stack([numpy_wind(1.7, 250.0, r, t) for r, t in zip(points, times, strict=True)])
+    np.testing.assert_allclose(jax.vmap(field)(points, times), want, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(jax.vmap(sum_field.prepared().fields[0])(points, times), want,
+                               rtol=0, atol=1e-12)  # fmt: skip
+
+    def wind_at(sigma, length_scale):
         f = ja.wind.FrozenTurbulence(jax.random.PRNGKey(0), sigma, length_scale, num_modes=16,
                                      kappa_range=(0.05, 20.0),
                                      advection_ned=(3.0, -2.0, 0.0))  # fmt: skip
-        f = f.prepared() if prepare else f
-        return f.value_and_jacobian(points[0], times[3])
+        return f.prepared()(jnp.asarray(points[0]), times[3])
 
-    d_prepared = jax.jacfwd(wind_at, argnums=(0, 1))(1.7, 250.0, True)
-    d_plain = jax.jacfwd(wind_at, argnums=(0, 1))(1.7, 250.0, False)
-    for got, want in zip(jax.tree.leaves(d_prepared), jax.tree.leaves(d_plain), strict=True):
-        np.testing.assert_allclose(got, want, rtol=1e-11, atol=1e-12 * np.max(np.abs(want)))
+    d_sigma, d_length = jax.jacfwd(wind_at, argnums=(0, 1))(1.7, 250.0)
+    r0, t0 = points[0], times[3]
+    h_s, h_l = 1e-5, 1e-3
+    fd_sigma = (numpy_wind(1.7 + h_s, 250.0, r0, t0) - numpy_wind(1.7 - h_s, 250.0, r0, t0)) / (
+        2 * h_s
+    )
+    fd_length = (numpy_wind(1.7, 250.0 + h_l, r0, t0) - numpy_wind(1.7, 250.0 - h_l, r0, t0)) / (
+        2 * h_l
+    )
+    # Central differences: truncation ~h^2 times the third derivative, rounding ~eps |f| / h;
+    # both far below these tolerances (the wind is linear in sigma).
+    np.testing.assert_allclose(d_sigma, fd_sigma, rtol=1e-7, atol=1e-9)
+    np.testing.assert_allclose(d_length, fd_length, rtol=1e-6, atol=1e-9)
 
 
 def _pm_flight():

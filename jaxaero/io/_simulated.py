@@ -5,24 +5,13 @@ from typing import Any
 import jax
 import numpy as np
 
-DEFAULT_SIGNALS: tuple[str, ...] = (
-    "elevator",
-    "aileron",
-    "rudder",
-    "throttle",
-    "airspeed",
-    "alpha",
-    "beta",
-    "p",
-    "q",
-    "r",
-    "roll",
-    "pitch",
-    "yaw",
-    "ax",
-    "ay",
-    "az",
-    "altitude",
+from ._flight_log import INPUTS, MEASUREMENTS
+
+DEFAULT_SIGNALS: tuple[str, ...] = INPUTS + tuple(
+    s
+    for s in MEASUREMENTS
+    if s not in ("north", "east", "down", "v_north", "v_east", "v_down")
+    and not s.startswith("quat_")
 )
 """An air-data, gyro, attitude and accelerometer suite plus a baro altitude (positions and
 velocities only when asked for)."""

@@ -292,24 +292,8 @@ class FrozenTurbulence(AbstractWindField):
         r"""$\tfrac16\sum_n\alpha_n^2$: this realisation's share of $\tfrac32\sigma^2$."""
         return jnp.sum(self.amplitude**2, axis=-1) / 6.0
 
-    def _phases(self, position_n: Vec3, t: Scalar):
-        r"""$\sin\theta_n$, $\cos\theta_n$, $k_n$ and $\sigma\alpha_n$ for all modes.
-
-        The directions are stored (3, N), modes along the last axis, and contracted
-        component by component: under ``vmap`` every operation then runs along the
-        contiguous mode axis of each lane (a (3, N) @ (3,) contraction per lane is a
-        batched small matrix product, about twice as slow on CPU).
-        """
-        moved = position_n - self.advection_ned * t
-        wavenumber = self.kappa / self.length_scale  # k_n, rad/m
-        d = self.wave_direction
-        along = d[0] * moved[0] + d[1] * moved[1] + d[2] * moved[2]
-        sin, cos = sincos(wavenumber * along + self.phase)
-        return sin, cos, wavenumber, self.sigma * self.amplitude
-
     def __call__(self, position_n: Vec3, t: Scalar) -> Vec3:
-        _, cos, _, amplitude = self._phases(position_n, t)
-        return jnp.sum(self.velocity_direction * (amplitude * cos), axis=-1)
+        return self.prepared()(position_n, t)
 
     def value_and_jacobian(self, position_n: Vec3, t: Scalar) -> tuple[Vec3, Mat3, Vec3]:
         r"""Wind, gradient and time partial in closed form (one ``sincos`` per mode).
@@ -318,15 +302,10 @@ class FrozenTurbulence(AbstractWindField):
         and $\mathbf a_n = \sigma\alpha_n\hat e_n$: $V = \sum_n \mathbf a_n\cos\theta_n$,
         $\partial V/\partial r = -\sum_n \sin\theta_n\,\mathbf a_n\mathbf k_n^{\mathsf T}$,
         $\partial V/\partial t = -(\partial V/\partial r)\,U$ — the values of
-        ``jax.jacfwd`` of ``__call__`` (to rounding), about 1.5× faster on CPU.
+        ``jax.jacfwd`` of ``__call__`` (to rounding), about 1.5× faster on CPU. Both are
+        evaluated by :class:`FourierModes` (``self.prepared()``).
         """
-        sin, cos, wavenumber, amplitude = self._phases(position_n, t)
-        # The wind exactly as __call__ forms it (bit for bit), then the gradient.
-        wind = jnp.sum(self.velocity_direction * (amplitude * cos), axis=-1)
-        mode = self.velocity_direction * amplitude  # a_n, (3, N)
-        wave = self.wave_direction * wavenumber  # k_n, (3, N)
-        gradient = -jnp.sum((mode * sin)[:, None, :] * wave[None, :, :], axis=-1)
-        return wind, gradient, -matvec3(gradient, self.advection_ned)
+        return self.prepared().value_and_jacobian(position_n, t)
 
 
 class FourierModes(AbstractWindField):
@@ -348,6 +327,11 @@ class FourierModes(AbstractWindField):
     advection_ned: Array
 
     def _phases(self, position_n: Vec3, t: Scalar):
+        r"""$\sin\theta_n$, $\cos\theta_n$ for all modes. The vectors are stored (3, N), modes
+        along the last axis, and contracted component by component: under ``vmap`` every
+        operation then runs along the contiguous mode axis of each lane (a (3, N) @ (3,)
+        contraction per lane is a batched small matrix product, about twice as slow on CPU).
+        """
         moved = position_n - self.advection_ned * t
         k = self.wave_vector
         return sincos(k[0] * moved[0] + k[1] * moved[1] + k[2] * moved[2] + self.phase)
@@ -357,7 +341,8 @@ class FourierModes(AbstractWindField):
         return jnp.sum(self.mode_velocity * cos, axis=-1)
 
     def value_and_jacobian(self, position_n: Vec3, t: Scalar) -> tuple[Vec3, Mat3, Vec3]:
-        """Closed form, as ``FrozenTurbulence.value_and_jacobian``."""
+        """Closed form (see ``FrozenTurbulence.value_and_jacobian``); the wind bit for bit as
+        ``__call__`` forms it."""
         sin, cos = self._phases(position_n, t)
         wind = jnp.sum(self.mode_velocity * cos, axis=-1)
         gradient = -jnp.sum(
