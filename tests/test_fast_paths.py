@@ -2,8 +2,8 @@
 
 - ``jaxaero._frames.sincos`` against NumPy's ``sin``/``cos`` (≤ 1 ulp in its range) and
   its derivatives against the analytic ones;
-- the closed-form ``FrozenTurbulence.value_and_jacobian`` (and ``Sum``'s) against
-  ``jax.jacfwd`` of the field;
+- the closed-form ``FrozenTurbulence.value_and_jacobian`` and ``rate_and_rotation`` (and
+  ``Sum``'s) against ``jax.jacfwd`` of the field;
 - ``simulate``'s end-points-only saving (default ``ts``) against the same flight saved
   through a traced ``ts``, on success and on a step-budget failure;
 - the written-out 3-vector products (``dot3``, ``matvec3``, …) against NumPy;
@@ -95,6 +95,43 @@ def test_closed_form_wind_jacobian_equals_jacfwd(kind):
     closed = jax.jacfwd(lambda s: g(s, lambda f: f.value_and_jacobian(p, t)[1]))(1.7)
     plain = jax.jacfwd(lambda s: g(s, lambda f: jax.jacfwd(f)(p, t)))(1.7)
     np.testing.assert_allclose(closed, plain, rtol=1e-13, atol=1e-16)
+
+
+@pytest.mark.parametrize("kind", ["turbulence", "prepared", "sum", "downburst"])
+def test_rate_and_rotation_equals_jacfwd(kind):
+    """``∂V/∂t + G v`` and ``½ curl V`` against ``jax.jacfwd`` of the field, and so are their
+    derivatives with respect to the point (what reverse mode through the 6-DoF models uses).
+
+    FourierModes evaluates both in closed form (different sums from the jacfwd's, so agreement
+    to rounding, 1e-13 relative); the downburst takes the default (``value_and_jacobian``).
+    """
+    field = _turbulence()
+    if kind == "prepared":
+        field = field.prepared()
+    elif kind == "sum":
+        field = field + ja.wind.LinearShear(wind_at_reference=(1.0, 2.0, 0.0),
+                                            gradient=(0.01, -0.02, 0.0))  # fmt: skip
+    elif kind == "downburst":
+        field = ja.wind.Downburst(center_ne=(100.0, -50.0), max_outflow=15.0, radius=600.0)
+    points = jax.random.uniform(jax.random.PRNGKey(1), (20, 3), minval=-800.0, maxval=800.0)
+    points = points.at[:, 2].set(-jnp.abs(points[:, 2]) - 50.0)
+    times = jnp.linspace(0.0, 30.0, 20)
+    velocities = jax.random.normal(jax.random.PRNGKey(2), (20, 3)) * jnp.array([150.0, 30.0, 20])
+
+    def reference(p, t, v):
+        gradient, partial_t = jax.jacfwd(field, argnums=(0, 1))(p, t)
+        return partial_t + gradient @ v, ja.wind.half_curl(gradient)
+
+    rate, rotation = jax.vmap(field.rate_and_rotation)(points, times, velocities)
+    ref_rate, ref_rotation = jax.vmap(reference)(points, times, velocities)
+    assert float(np.max(np.abs(ref_rotation))) > 1e-4  # the field does rotate here
+    for got, want in ((rate, ref_rate), (rotation, ref_rotation)):
+        np.testing.assert_allclose(got, want, rtol=1e-13, atol=1e-13 * np.max(np.abs(want)))
+
+    d_closed = jax.jacrev(lambda p: field.rate_and_rotation(p, times[0], velocities[0]))(points[0])
+    d_plain = jax.jacfwd(lambda p: reference(p, times[0], velocities[0]))(points[0])
+    for got, want in zip(d_closed, d_plain, strict=True):
+        np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12 * np.max(np.abs(want)))
 
 
 def test_end_points_saving_equals_traced_ts():

@@ -108,18 +108,19 @@ def translational(
     force_abar_fn,
     wind: AbstractWindField,
     *,
-    gradient: bool = False,
+    rotation: bool = False,
 ) -> Translational:
     """Accelerations of the air-relative motion (P 17, 19, 33, 34).
 
     ``force_abar_fn(context: FlightContext) -> (force_abar, aux)`` returns the
     aerodynamic plus thrust force in Ā components (N) and anything else the
-    model needs from the same evaluation (e.g. moments). With ``gradient=True``
-    the wind's gradient and rotation are formed too (6-DoF damping). The
+    model needs from the same evaluation (e.g. moments). With ``rotation=True``
+    the air's rotation is formed too (6-DoF damping). The
     acceleration relative to ``O`` is
     ``a_Ā = F_Ā/m + M_ĀO [g_O − (2 ω^IE + ω^EO) × V_K − (dV_W/dt)^O]``.
     """
     earth = model.earth
+    derivatives = "rotation" if rotation else "rate"
     position_n = earth.position_n(position)
     dcm_o_n = earth.dcm_o_n(position)
     v_a_o = dcm_o_abar[:, 0] * airspeed
@@ -127,13 +128,27 @@ def translational(
     if earth.is_flat:
         transport = jnp.zeros(3, position.dtype)
         wk = path_kinematics(
-            wind, position_n, t, v_a_o, dcm_o_n, transport, gradient=gradient, air_relative=True
+            wind,
+            position_n,
+            t,
+            v_a_o,
+            dcm_o_n,
+            transport,
+            derivatives=derivatives,
+            air_relative=True,
         )
     else:
         v_k_o = v_a_o + matvec3(dcm_o_n, wind(position_n, jnp.asarray(t, position.dtype)))
         transport = earth.transport_rate_o(position, v_k_o)
         wk = path_kinematics(
-            wind, position_n, t, v_k_o, dcm_o_n, transport, gradient=gradient, air_relative=False
+            wind,
+            position_n,
+            t,
+            v_k_o,
+            dcm_o_n,
+            transport,
+            derivatives=derivatives,
+            air_relative=False,
         )
     v_k_o = wk.velocity_o
     air, mach, qbar, altitude = air_data(model, position, airspeed)

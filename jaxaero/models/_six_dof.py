@@ -289,7 +289,7 @@ class SixDofSequential(_SixDofCommon):
             return rmatvec3(dcm_b_a, force_b), (force_b, moment_b, omega_ob_b, in_range)
 
         tr = translational(
-            self, t, state.position, state.airspeed, dcm_o_abar, force_fn, wind, gradient=True
+            self, t, state.position, state.airspeed, dcm_o_abar, force_fn, wind, rotation=True
         )
         return inputs, dcm_o_abar, dcm_b_a, tr
 
@@ -488,8 +488,8 @@ class SixDofReference(_SixDofCommon):
         dcm_o_n = earth.dcm_o_n(state.position)
         transport = earth.transport_rate_o(state.position, v_k_o)
         earth_rate = earth.earth_rate_o(state.position)
-        # Gradient only for the air's rotation (damping); the total derivative is not used.
-        wk = path_kinematics(wind, position_n, t, v_k_o, dcm_o_n, transport, gradient=True)
+        # The air's rotation for the damping; the total derivative is not used.
+        wk = path_kinematics(wind, position_n, t, v_k_o, dcm_o_n, transport, derivatives="rotation")
         v_a_b = state.velocity_b - matvec3(dcm_b_o, wk.wind_o)
         airspeed = norm3(v_a_b)
         alpha = jnp.arctan2(v_a_b[2], v_a_b[0])

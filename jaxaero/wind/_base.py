@@ -8,8 +8,10 @@ navigation-frame NED components (DESIGN.md §3)::
 
 Its gradient and time partial come from ``jax.jacfwd`` / ``jax.jvp`` of this
 one function (see ``kinematics``). A field may override ``value_and_jacobian``
-with a closed form of exactly those derivatives when that is cheaper
-(``FrozenTurbulence`` does); sums combine their terms' forms.
+(gradient and time partial) or ``rate_and_rotation`` (what the 6-DoF models use:
+the rate along a path and the air's rotation) with a closed form of exactly
+those derivatives when that is cheaper (``FourierModes`` overrides both); sums
+combine their terms' forms.
 """
 
 import abc
@@ -21,6 +23,18 @@ import jax
 import jax.numpy as jnp
 
 from .._custom_types import Mat3, Scalar, Vec3, VecLike
+from .._frames import matvec3
+
+
+def half_curl(gradient: Mat3) -> Vec3:
+    """``½ curl V`` from the gradient matrix ``G[i, j] = ∂V_i/∂x_j``."""
+    return 0.5 * jnp.stack(
+        [
+            gradient[2, 1] - gradient[1, 2],
+            gradient[0, 2] - gradient[2, 0],
+            gradient[1, 0] - gradient[0, 1],
+        ]
+    )
 
 
 class AbstractWindField(eqx.Module):
@@ -47,6 +61,20 @@ class AbstractWindField(eqx.Module):
         """
         gradient, partial_t = jax.jacfwd(self, argnums=(0, 1))(position_n, t)
         return self(position_n, t), gradient, partial_t
+
+    def rate_and_rotation(self, position_n: Vec3, t: Scalar, velocity_n: Vec3) -> tuple[Vec3, Vec3]:
+        """The wind's rate of change along a path and the air's rotation at one point.
+
+        **Arguments:** ``position_n`` (m), ``t`` (s) and the path's velocity ``velocity_n``
+        (m/s), navigation-frame NED components.
+
+        **Returns:** ``(rate_n, rotation_n)``: ``∂V/∂t + (∂V/∂r) velocity_n`` (m/s²) and
+        ``½ curl V`` (rad/s). The default forms them from ``value_and_jacobian``; a
+        field may override this with a cheaper closed form of the same two quantities
+        (it never needs the full gradient).
+        """
+        _, gradient, partial_t = self.value_and_jacobian(position_n, t)
+        return partial_t + matvec3(gradient, velocity_n), half_curl(gradient)
 
     def prepared(self) -> "AbstractWindField":
         """The same field in a form for repeated evaluation (``simulate`` calls this once).
@@ -86,6 +114,13 @@ class Sum(AbstractWindField):
             w, g, p = field.value_and_jacobian(position_n, t)
             wind, gradient, partial_t = wind + w, gradient + g, partial_t + p
         return wind, gradient, partial_t
+
+    def rate_and_rotation(self, position_n: Vec3, t: Scalar, velocity_n: Vec3) -> tuple[Vec3, Vec3]:
+        rate, rotation = self.fields[0].rate_and_rotation(position_n, t, velocity_n)
+        for field in self.fields[1:]:
+            r, w = field.rate_and_rotation(position_n, t, velocity_n)
+            rate, rotation = rate + r, rotation + w
+        return rate, rotation
 
 
 class Calm(AbstractWindField):

@@ -15,14 +15,14 @@ With ``gradient=False`` only the total derivative is formed, by a single
 field evaluation; the point-mass models use this in their vector field.
 """
 
-from typing import NamedTuple
+from typing import Literal, NamedTuple
 
 import jax
 import jax.numpy as jnp
 
 from .._custom_types import Array, Mat3, Scalar, Vec3
 from .._frames import cross3, matvec3, rmatvec3
-from ._base import AbstractWindField
+from ._base import AbstractWindField, half_curl
 
 
 class WindKinematics(NamedTuple):
@@ -46,17 +46,6 @@ class WindKinematics(NamedTuple):
     rotation_o: Vec3 | None
 
 
-def half_curl(gradient: Mat3) -> Vec3:
-    """``½ curl V`` from the gradient matrix ``G[i, j] = ∂V_i/∂x_j``."""
-    return 0.5 * jnp.stack(
-        [
-            gradient[2, 1] - gradient[1, 2],
-            gradient[0, 2] - gradient[2, 0],
-            gradient[1, 0] - gradient[0, 1],
-        ]
-    )
-
-
 def path_kinematics(
     field: AbstractWindField,
     position_n: Vec3,
@@ -65,30 +54,42 @@ def path_kinematics(
     dcm_o_n: Mat3,
     transport_rate_o: Vec3,
     *,
-    gradient: bool,
+    derivatives: Literal["rate", "rotation", "gradient"],
     air_relative: bool = False,
 ) -> WindKinematics:
     """Wind kinematics given the frame quantities of the earth (used by the models).
 
-    With ``air_relative=True``, ``velocity_o`` is the air-relative velocity
-    ``V_A`` and the path's kinematic velocity is ``V_K = V_A + V_W`` (P 1).
+    ``derivatives`` says what is formed besides the wind and its total derivative:
+    ``"rate"`` nothing (one ``jax.jvp``; the point-mass models), ``"rotation"`` the air's
+    rotation too (``field.rate_and_rotation``; the 6-DoF models), ``"gradient"`` also the
+    gradient and time partial (``field.value_and_jacobian``). With ``air_relative=True``,
+    ``velocity_o`` is the air-relative velocity ``V_A`` and the path's kinematic velocity
+    is ``V_K = V_A + V_W`` (P 1).
     """
+    if derivatives not in ("rate", "rotation", "gradient"):
+        raise ValueError(
+            f"derivatives must be 'rate', 'rotation' or 'gradient'; got {derivatives!r}."
+        )
     t = jnp.asarray(t, position_n.dtype)
-    if gradient:
+    gradient_n = partial_t_n = rotation_n = rotation_o = None
+    if derivatives == "gradient":
         wind_n, gradient_n, partial_t_n = field.value_and_jacobian(position_n, t)
     else:
         wind_n = field(position_n, t)
     if air_relative:
         velocity_o = velocity_o + matvec3(dcm_o_n, wind_n)
     velocity_n = rmatvec3(dcm_o_n, velocity_o)
-    if gradient:
+    if derivatives == "gradient":
         rate_n = partial_t_n + matvec3(gradient_n, velocity_n)
         rotation_n = half_curl(gradient_n)
-        rotation_o = matvec3(dcm_o_n, rotation_n)
+    elif derivatives == "rotation":
+        # Same inputs as the evaluation above: XLA merges the work they share.
+        rate_n, rotation_n = field.rate_and_rotation(position_n, t, velocity_n)
     else:
         # The primal of this jvp is the evaluation above; XLA merges the two.
         _, rate_n = jax.jvp(field, (position_n, t), (velocity_n, jnp.ones_like(t)))
-        gradient_n = partial_t_n = rotation_n = rotation_o = None
+    if rotation_n is not None:
+        rotation_o = matvec3(dcm_o_n, rotation_n)
     wind_o = matvec3(dcm_o_n, wind_n)
     derivative_o = matvec3(dcm_o_n, rate_n) - cross3(transport_rate_o, wind_o)
     return WindKinematics(
@@ -140,7 +141,7 @@ def kinematics(
         velocity_ned,
         earth.dcm_o_n(position),
         earth.transport_rate_o(position, velocity_ned),
-        gradient=gradient,
+        derivatives="gradient" if gradient else "rate",
     )
 
 

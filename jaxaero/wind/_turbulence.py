@@ -307,6 +307,10 @@ class FrozenTurbulence(AbstractWindField):
         """
         return self.prepared().value_and_jacobian(position_n, t)
 
+    def rate_and_rotation(self, position_n: Vec3, t: Scalar, velocity_n: Vec3) -> tuple[Vec3, Vec3]:
+        """Rate along a path and half-curl in closed form (see ``FourierModes``)."""
+        return self.prepared().rate_and_rotation(position_n, t, velocity_n)
+
 
 class FourierModes(AbstractWindField):
     r"""A frozen sum of Fourier modes, $V(r, t) = \sum_n \mathbf a_n\cos(\mathbf k_n\cdot(r - Ut)
@@ -349,3 +353,22 @@ class FourierModes(AbstractWindField):
             (self.mode_velocity * sin)[:, None, :] * self.wave_vector[None, :, :], axis=-1
         )
         return wind, gradient, -matvec3(gradient, self.advection_ned)
+
+    def rate_and_rotation(self, position_n: Vec3, t: Scalar, velocity_n: Vec3) -> tuple[Vec3, Vec3]:
+        r"""Closed form without the gradient matrix:
+        $\partial V/\partial t + (\partial V/\partial r)\,v
+        = -\sum_n \mathbf a_n \sin\theta_n\,\mathbf k_n\cdot(v - U)$ and
+        $\tfrac12\nabla\times V = -\tfrac12\sum_n \sin\theta_n\,\mathbf k_n\times\mathbf a_n$.
+
+        Seven sums over the modes instead of the gradient's nine plus the time partial's
+        (under ``vmap`` on CPU, each sum over the mode axis of every lane is what costs).
+        """
+        sin, _ = self._phases(position_n, t)
+        k, a = self.wave_vector, self.mode_velocity
+        v = velocity_n - self.advection_ned
+        along = sin * (k[0] * v[0] + k[1] * v[1] + k[2] * v[2])
+        rate = -jnp.sum(a * along, axis=-1)
+        curl = jnp.stack(
+            [k[1] * a[2] - k[2] * a[1], k[2] * a[0] - k[0] * a[2], k[0] * a[1] - k[1] * a[0]]
+        )
+        return rate, -0.5 * jnp.sum(curl * sin, axis=-1)
