@@ -24,11 +24,17 @@ advected with the mean wind).
 
 **jaxaero runs.** For N wind fields, ONE ``jax.vmap`` of a jitted
 ``jaxaero.simulate`` (Tsit5, ``throw=False``, saving t = 0 and 60 s) with a PI
-step-size controller, ``diffrax.PIDController(pcoeff=0.2, icoeff=0.4)`` with the
-schedule's breakpoints as step times (``--controller i`` gives simulate's default,
-the integral controller pcoeff = 0, icoeff = 1: on this flight it rejects a quarter
-of its steps, and at the same tolerance takes ~8 % more steps for a ~5x larger
-final-position error). The batch is split over one XLA host device per core
+step-size controller, ``diffrax.PIDController(pcoeff=0.2, icoeff=0.4, safety=0.8)``
+with the schedule's breakpoints as step times (``--controller i`` gives simulate's
+default, the integral controller pcoeff = 0, icoeff = 1: on this flight it rejects a
+quarter of its steps, and at the same tolerance takes ~8 % more steps for a ~5x larger
+final-position error). The step size here is bounded by stability (the fastest
+closed-loop mode, about -6 /s, with the SAS) more than by accuracy: at diffrax's
+default safety factor 0.9 the controller keeps stepping past that bound and a flight
+rejects ~18 of its ~150 steps; with 0.8 it rejects ~8 and is more accurate at the same
+tolerance, which then allows rtol = 2e-3 instead of 1e-3 (64 fields: mean steps 150 ->
+140, the slowest flight 176 -> 156, worst final-position error 1.44 -> 0.82 m).
+The batch is split over one XLA host device per core
 (``--xla_force_host_platform_device_count``, ``jax.shard_map``), so that both
 jaxaero and JSBSim use all cores, and each device flies its share as
 ``jax.lax.map(..., batch_size=--chunk)`` over vmapped chunks of 500 flights
@@ -39,16 +45,16 @@ N = 10 000 batch ~1.5x slower per flight than N = 1 000. A row at N = 10 000
 with one plain vmap per device (``--chunk 0`` for all rows) shows that cost.
 ``simulate`` evaluates ``wind.prepared()`` once per flight (the turbulence's
 wave vectors and mode velocities formed once, not at every evaluation).
-Solver: ``diffrax.Tsit5`` (``--solver unrolled``: ``jaxaero.UnrolledTsit5``,
-the same method with its stages written out, which speeds up the point-mass
-benchmark ~1.3x but not this larger vector field). Printed: compile time, run
-time, flights/s, mean and max steps, success count.
+Solver: ``jaxaero.UnrolledTsit5``, diffrax's Tsit5 with its stages written out
+(``--solver tsit5``: ``diffrax.Tsit5`` itself; same steps, ~5-10 % slower here,
+compiles ~3x faster). Printed: compile time, run time, flights/s, mean and max
+steps, success count.
 
 **Tolerance.** The accuracy needed is stated as a requirement: final position
 within ``--accuracy`` metres (default 1 m over the ~9.1 km flown, about 1e-4
 relative; turbulence disperses the final positions by tens of metres). The
-final-position error of each tolerance in ``1e-3, 3e-4, 1e-4 … 1e-6`` is measured against
-rtol = atol = 1e-10 for a few fields, and the loosest tolerance meeting the
+final-position error of each tolerance in ``3e-3, 2e-3, 1e-3, 3e-4 … 1e-6`` is measured
+against rtol = atol = 1e-10 for 32 fields, and the loosest tolerance meeting the
 requirement (for float64 and, separately, for float32) is used for the
 throughput runs.
 
@@ -65,7 +71,11 @@ and set before every step through ``atmosphere/wind-{north,east,down}-fps``.
 One process per core (``multiprocessing``, spawn); each worker loads the model
 once. Flight time counts the 7 200 steps with the wind and command updates;
 the trim is timed separately. A run without the Python-side wind gives JSBSim's
-bare rate too. The ratio jaxaero/JSBSim compares all cores with all cores.
+bare rate too. The ratio jaxaero/JSBSim compares all cores with all cores. This VM's
+speed drifts by ±15 % over minutes, so the throughput verdict is taken from ``--pairs``
+rounds (default 3) that time a JSBSim pass and the float64 N = 10 000 batch one right
+after the other: the median of the per-round ratios (the ratio of the two blocks timed
+minutes apart is printed too).
 
 **Gradient.** ``jax.vmap`` over the winds of ``jax.grad`` (default adjoint:
 ``RecursiveCheckpointAdjoint``) of ``sum_k (theta(t_k) - theta_trim)^2`` over 61
@@ -141,6 +151,13 @@ def parse_args(argv=None):
     p.add_argument("--jsbsim-flights", type=int, default=None, help="JSBSim flights (wind)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument(
+        "--pairs",
+        type=int,
+        default=3,
+        help="rounds of JSBSim and the float64 N = 10 000 batch timed alternately; the "
+        "throughput verdict is the median of their ratios (0: one block of each)",
+    )
+    p.add_argument(
         "--chunk",
         type=int,
         default=500,
@@ -150,9 +167,16 @@ def parse_args(argv=None):
     p.add_argument(
         "--solver",
         choices=("tsit5", "unrolled"),
-        default="tsit5",
-        help="diffrax.Tsit5 (default) or jaxaero.UnrolledTsit5 (the same method, stages "
-        "written out: faster for the point mass, not for this larger vector field)",
+        default="unrolled",
+        help="jaxaero.UnrolledTsit5 (default; the same method as diffrax.Tsit5 with its "
+        "stages written out) or diffrax.Tsit5 (compiles faster)",
+    )
+    p.add_argument(
+        "--safety",
+        type=float,
+        default=0.8,
+        help="step-size controller safety factor (diffrax's default is 0.9; 0.8 rejects "
+        "fewer steps here, see the module docstring)",
     )
     p.add_argument(
         "--controller",
@@ -167,9 +191,11 @@ def parse_args(argv=None):
 #: (pcoeff, icoeff) of the step-size controller, set from --controller in main().
 CONTROLLER = {"pi": (0.2, 0.4), "i": (0.0, 1.0)}
 _GAINS = list(CONTROLLER["pi"])
+#: Safety factor of the step-size controller, set from --safety in main().
+_SAFETY = [0.8]
 #: The Runge-Kutta solver (the same Tsit5 method either way), set from --solver in main().
 SOLVERS = {"unrolled": lambda: ja.solvers.UnrolledTsit5(), "tsit5": lambda: diffrax.Tsit5()}
-_SOLVER = ["tsit5"]
+_SOLVER = ["unrolled"]
 
 
 # ============================================================================================
@@ -288,45 +314,55 @@ def jsbsim_benchmark(wind_params, n_bare, ncores):
     """JSBSim f16 flights, one process per core: with the NumPy wind, then without."""
     import jsbsim
 
-    ctx = mp.get_context("spawn")
     results = {"version": jsbsim.__version__, "processes": ncores}
-    with ctx.Pool(ncores, initializer=_jsb_init) as pool:
+    with jsbsim_pool(ncores) as pool:
         pids = set(pool.map(_jsb_ping, range(4 * ncores), chunksize=1))
-        # Warm-up flight per worker (first trim/flight touches lazily built tables).
-        pool.map(_jsb_worker, [[None]] * ncores, chunksize=1)
         for label, winds in (("wind", wind_params), ("bare", [None] * n_bare)):
-            chunks = [winds[i::ncores] for i in range(ncores)]
-            t0 = time.perf_counter()
-            parts = pool.map(_jsb_worker, chunks, chunksize=1)
-            wall = time.perf_counter() - t0
-            flights = [f for p in parts for f in p["flights"]]
-            ok = [f for f in flights if f["ok"]]
-            fly = np.array([f["fly_s"] for f in flights if f["fly_s"] > 0])
-            trim = np.array([f["trim_s"] for f in flights])
-            # Throughput of all cores: each process's flights over its own busy fly time,
-            # summed over the processes (they run at the same time; overlap checked below).
-            per_proc = [
-                len(p["flights"]) / sum(f["fly_s"] for f in p["flights"])
-                for p in parts
-                if sum(f["fly_s"] for f in p["flights"]) > 0
-            ]
-            starts, ends = [p["start"] for p in parts], [p["end"] for p in parts]
-            results[label] = dict(
-                flights=len(flights),
-                ok=len(ok),
-                wall_s=wall,
-                flights_per_s_wall=len(flights) / wall,
-                flights_per_s=float(sum(per_proc)),
-                fly_ms_mean=float(fly.mean() * 1e3),
-                trim_ms_mean=float(trim.mean() * 1e3),
-                frames_per_s_per_core=float(T_FINAL / JSBSIM_DT / fly.mean()),
-                distinct_pids=len({p["pid"] for p in parts}),
-                overlap_s=float(min(ends) - max(starts)),
-                final_altitude_m=[float(f.get("altitude", np.nan)) for f in flights[:3]],
-                errors=[f["error"] for f in flights if "error" in f][:3],
-            )
+            results[label] = jsbsim_pass(pool, winds, ncores)
         results["pool_pids"] = len(pids)
     return results
+
+
+def jsbsim_pool(ncores):
+    """A pool of JSBSim workers (spawned; each loads the f16 once), warmed up."""
+    pool = mp.get_context("spawn").Pool(ncores, initializer=_jsb_init)
+    # Warm-up flight per worker (first trim/flight touches lazily built tables).
+    pool.map(_jsb_worker, [[None]] * ncores, chunksize=1)
+    return pool
+
+
+def jsbsim_pass(pool, winds, ncores):
+    """Fly ``winds`` (NumPy parameter dicts, or None for no wind) split over the workers."""
+    chunks = [winds[i::ncores] for i in range(ncores)]
+    t0 = time.perf_counter()
+    parts = pool.map(_jsb_worker, chunks, chunksize=1)
+    wall = time.perf_counter() - t0
+    flights = [f for p in parts for f in p["flights"]]
+    ok = [f for f in flights if f["ok"]]
+    fly = np.array([f["fly_s"] for f in flights if f["fly_s"] > 0])
+    trim = np.array([f["trim_s"] for f in flights])
+    # Throughput of all cores: each process's flights over its own busy fly time,
+    # summed over the processes (they run at the same time; overlap checked below).
+    per_proc = [
+        len(p["flights"]) / sum(f["fly_s"] for f in p["flights"])
+        for p in parts
+        if sum(f["fly_s"] for f in p["flights"]) > 0
+    ]
+    starts, ends = [p["start"] for p in parts], [p["end"] for p in parts]
+    return dict(
+        flights=len(flights),
+        ok=len(ok),
+        wall_s=wall,
+        flights_per_s_wall=len(flights) / wall,
+        flights_per_s=float(sum(per_proc)),
+        fly_ms_mean=float(fly.mean() * 1e3),
+        trim_ms_mean=float(trim.mean() * 1e3),
+        frames_per_s_per_core=float(T_FINAL / JSBSIM_DT / fly.mean()),
+        distinct_pids=len({p["pid"] for p in parts}),
+        overlap_s=float(min(ends) - max(starts)),
+        final_altitude_m=[float(f.get("altitude", np.nan)) for f in flights[:3]],
+        errors=[f["error"] for f in flights if "error" in f][:3],
+    )
 
 
 # ============================================================================================
@@ -525,6 +561,7 @@ def final_outputs(model, y0, controls, wind, tol, max_steps=16384):
         atol=tol,
         pcoeff=pcoeff,
         icoeff=icoeff,
+        safety=_SAFETY[0],
         step_ts=jnp.asarray(controls.times, dtype),
     )
     tr = ja.simulate(
@@ -587,7 +624,11 @@ def accuracy_sweep(model, y0, controls, winds, tolerances, reference_tol, dtype_
     return rows, ref, compile_s
 
 
-def throughput(model, y0, controls, winds, tol, repeats, one_device=False, chunk=0):
+def throughput(model, y0, controls, winds, tol, repeats, one_device=False, chunk=0, keep=None):
+    """One batched solve: compile, run ``repeats`` times (best), step statistics.
+
+    ``keep``: a dict that receives the compiled program under ``"compiled"`` (for re-runs).
+    """
     n = jax.tree.leaves(winds)[0].shape[0]
     fn = lambda w: final_outputs(model, y0, controls, w, tol)
     ndev = 1 if one_device else len(jax.devices())
@@ -602,6 +643,8 @@ def throughput(model, y0, controls, winds, tol, repeats, one_device=False, chunk
     else:
         f = sharded(fn)
     compiled, compile_s = timed_compile(f, winds)
+    if keep is not None:
+        keep["compiled"] = compiled
     out, run_s = timed_run(compiled, winds, repeats=repeats, warm=repeats > 1)
     steps = np.asarray(out["num_steps"])
     shard_max = steps.reshape(ndev, -1).max(axis=1)
@@ -626,6 +669,28 @@ def throughput(model, y0, controls, winds, tol, repeats, one_device=False, chunk
         final_position_std_m=[float(s) for s in pos.std(axis=0)],
         repeats=repeats,
     )
+
+
+def paired_rounds(compiled, winds, jsb_winds, ncores, rounds):
+    """JSBSim and a compiled jaxaero batch timed alternately, ``rounds`` times.
+
+    The speed of this shared machine drifts (JSBSim's own rate moved between 12.6 and 18.6
+    flights/s from one run of this script to the next), and a ratio of two blocks timed
+    minutes apart drifts with it. Each round times a JSBSim pass over ``jsb_winds`` and,
+    right after it, the jaxaero batch; the ratio is taken per round. The JSBSim workers
+    wait idle (blocked on their task queue) while jaxaero runs.
+    """
+    n = jax.tree.leaves(winds)[0].shape[0]
+    rows = []
+    with jsbsim_pool(ncores) as pool:
+        for _ in range(rounds):
+            jsb = jsbsim_pass(pool, jsb_winds, ncores)["flights_per_s"]
+            _, run_s = timed_run(compiled, winds)
+            rate = n / run_s
+            rows.append(
+                dict(jsbsim_flights_per_s=jsb, jaxaero_flights_per_s=rate, ratio=rate / jsb)
+            )
+    return rows
 
 
 def stablehlo_f64_ops(lowered_text):
@@ -881,18 +946,20 @@ def main(argv=None):
     results["trim_s"] = trim_s
 
     sizes = [200] if quick else [1000, 10000]
-    n_acc = 2 if quick else 8
+    n_acc = 2 if quick else 32
     _GAINS[:] = CONTROLLER[args.controller]
+    _SAFETY[0] = args.safety
     _SOLVER[0] = args.solver
     chunk = 0 if quick else args.chunk
     print(
-        f"step-size controller: PIDController(pcoeff={_GAINS[0]}, icoeff={_GAINS[1]}); solver "
+        f"step-size controller: PIDController(pcoeff={_GAINS[0]}, icoeff={_GAINS[1]}, "
+        f"safety={_SAFETY[0]}); solver "
         f"{type(SOLVERS[args.solver]()).__name__}; "
         + (f"{chunk} flights per vmapped chunk per device" if chunk else "one vmap per device")
     )
-    results["controller"] = dict(pcoeff=_GAINS[0], icoeff=_GAINS[1])
+    results["controller"] = dict(pcoeff=_GAINS[0], icoeff=_GAINS[1], safety=_SAFETY[0])
     results["settings"].update(solver=args.solver, chunk=chunk)
-    tolerances = [3e-4, 1e-4] if quick else [1e-3, 3e-4, 1e-4, 1e-5, 1e-6]
+    tolerances = [3e-4, 1e-4] if quick else [3e-3, 2e-3, 1e-3, 3e-4, 1e-4, 1e-5, 1e-6]
     # The vector field alone over as many states per device as the solve integrates at once.
     n_vf = 1000 if quick else (ndev * chunk if chunk else 10000)
     big_winds = wind_batch(max(sizes + [n_vf]), args.seed, args.modes)
@@ -962,11 +1029,29 @@ def main(argv=None):
         + (f", lax.map over chunks of {chunk} flights per device ==" if chunk else " ==")
     )
     runs = []
+    target = {}
     for n in sizes:
         w = jax.tree.map(lambda x, n=n: x[:n], big_winds)
-        r = throughput(model, y0, controls, w, tol64, repeats=2 if n <= 1000 else 1, chunk=chunk)
+        r = throughput(model, y0, controls, w, tol64, repeats=2, chunk=chunk, keep=target)
         runs.append(r)
         print(_fmt_run(r), flush=True)
+    pairs = []
+    n_pairs = min(args.pairs, 1) if quick else args.pairs
+    if n_pairs:
+        n = max(sizes)
+        print(
+            f"\n== Paired rounds: JSBSim ({n_jsb} flights) and jaxaero float64 N = {n} "
+            f"alternately, {n_pairs} rounds =="
+        )
+        w = jax.tree.map(lambda x: x[:n], big_winds)
+        pairs = paired_rounds(target["compiled"], w, jsb_winds, ncores, n_pairs)
+        for i, p in enumerate(pairs):
+            print(
+                f"  round {i}: JSBSim {p['jsbsim_flights_per_s']:.1f} flights/s, jaxaero "
+                f"{p['jaxaero_flights_per_s']:.1f} flights/s -> {p['ratio']:.1f}x"
+            )
+        results["paired_rounds"] = pairs
+    del target
     if not quick and chunk and max(sizes) // ndev > chunk:
         n = max(sizes)
         w = jax.tree.map(lambda x: x[:n], big_winds)
@@ -1093,6 +1178,16 @@ def main(argv=None):
     main64 = [r for r in runs if r["dtype"] == "float64" and not r.get("note")][-1]
     main32 = [r for r in runs if r["dtype"] == "float32" and not r.get("note")]
     verdicts = {}
+    if pairs:
+        ratios = [p["ratio"] for p in pairs]
+        median = float(np.median(ratios))
+        ok = median >= 100.0
+        verdicts["throughput_float64_paired"] = dict(ratios=ratios, median=median, ok=ok)
+        print(
+            f"  [{_verdict(ok)}] throughput float64 (tol {main64['tol']:.0e}, N={main64['n']}), "
+            f"JSBSim and jaxaero timed alternately: median {median:.1f}x over {len(pairs)} "
+            f"rounds (" + ", ".join(f"{x:.1f}" for x in ratios) + "; target >= 100x)"
+        )
     for r in [main64] + main32[-1:]:
         ratio = r["flights_per_s"] / jsb_rate
         ok = ratio >= 100.0
@@ -1102,8 +1197,9 @@ def main(argv=None):
         print(
             f"  [{_verdict(ok)}] throughput {r['dtype']} (tol {r['tol']:.0e}, N={r['n']}): "
             f"{r['flights_per_s']:.1f} flights/s vs JSBSim {jsb_rate:.1f} flights/s (all "
-            f"{ncores} cores each) = {ratio:.1f}x (target >= 100x); vs JSBSim without the "
-            f"Python-side wind ({jsb_bare_rate:.1f}/s): {r['flights_per_s'] / jsb_bare_rate:.1f}x"
+            f"{ncores} cores each; the two blocks timed minutes apart) = {ratio:.1f}x (target "
+            f">= 100x); vs JSBSim without the Python-side wind ({jsb_bare_rate:.1f}/s): "
+            f"{r['flights_per_s'] / jsb_bare_rate:.1f}x"
         )
     ok_all = all(r["success"] == r["n"] for r in runs)
     verdicts["success"] = ok_all

@@ -7,9 +7,10 @@ $$V_{W,N}(r, t) = \sigma \sum_{n=1}^{N} \alpha_n\, \hat e_n
   \qquad \hat e_n \perp \hat k_n,$$
 
 so its gradient, curl (gust rates) and time derivative are those of ``jax.jacfwd``
-of the field, like those of every other field; ``value_and_jacobian`` forms them
-in closed form, in the same pass over the modes as the wind (one ``sincos`` per
-mode), which is what ``jaxaero.wind.kinematics`` and the 6-DoF models use.
+of the field, like those of every other field. They are formed in closed form from the
+same ``sincos`` per mode as the wind: ``value_and_jacobian`` (gradient and time partial;
+``jaxaero.wind.kinematics``) and ``rate_and_rotation`` (the rate along a path and half the
+curl, without the gradient matrix; the 6-DoF models).
 """
 
 import functools
