@@ -226,9 +226,18 @@ def _jsb_init():
     }
     _JSB["fdm"] = fdm
     _JSB["node"] = {k: pm.get_node(v) for k, v in names.items()}
+    # The f16's tanks as loaded: refilled before every flight. ``run_ic`` does not reset
+    # them, so a reused FDM flies each flight lighter than the last, and after ~50 flights
+    # of 60 s it has burnt all 3 000 lb and no longer trims.
+    tanks = []
+    while pm.hasNode(f"propulsion/tank[{len(tanks)}]/contents-lbs"):
+        tanks.append(f"propulsion/tank[{len(tanks)}]/contents-lbs")
+    _JSB["tanks"] = [(name, fdm[name]) for name in tanks]
 
 
 def _jsb_trim(fdm):
+    for name, contents in _JSB["tanks"]:
+        fdm[name] = contents
     fdm["ic/h-sl-ft"] = ALTITUDE / FT
     fdm["ic/vt-fps"] = AIRSPEED / FT
     fdm["ic/psi-true-deg"] = 0.0
@@ -342,9 +351,10 @@ def jsbsim_pass(pool, winds, ncores):
     fly = np.array([f["fly_s"] for f in flights if f["fly_s"] > 0])
     trim = np.array([f["trim_s"] for f in flights])
     # Throughput of all cores: each process's flights over its own busy fly time,
-    # summed over the processes (they run at the same time; overlap checked below).
+    # summed over the processes (they run at the same time; overlap checked below). A
+    # flight whose trim failed did not fly and is not counted (``ok`` says how many did).
     per_proc = [
-        len(p["flights"]) / sum(f["fly_s"] for f in p["flights"])
+        sum(f["fly_s"] > 0 for f in p["flights"]) / sum(f["fly_s"] for f in p["flights"])
         for p in parts
         if sum(f["fly_s"] for f in p["flights"]) > 0
     ]
@@ -684,11 +694,17 @@ def paired_rounds(compiled, winds, jsb_winds, ncores, rounds):
     rows = []
     with jsbsim_pool(ncores) as pool:
         for _ in range(rounds):
-            jsb = jsbsim_pass(pool, jsb_winds, ncores)["flights_per_s"]
+            jsb = jsbsim_pass(pool, jsb_winds, ncores)
             _, run_s = timed_run(compiled, winds)
             rate = n / run_s
             rows.append(
-                dict(jsbsim_flights_per_s=jsb, jaxaero_flights_per_s=rate, ratio=rate / jsb)
+                dict(
+                    jsbsim_flights_per_s=jsb["flights_per_s"],
+                    jsbsim_ok=jsb["ok"],
+                    jsbsim_flights=jsb["flights"],
+                    jaxaero_flights_per_s=rate,
+                    ratio=rate / jsb["flights_per_s"],
+                )
             )
     return rows
 
@@ -1047,7 +1063,8 @@ def main(argv=None):
         pairs = paired_rounds(target["compiled"], w, jsb_winds, ncores, n_pairs)
         for i, p in enumerate(pairs):
             print(
-                f"  round {i}: JSBSim {p['jsbsim_flights_per_s']:.1f} flights/s, jaxaero "
+                f"  round {i}: JSBSim {p['jsbsim_flights_per_s']:.1f} flights/s "
+                f"({p['jsbsim_ok']}/{p['jsbsim_flights']} ok), jaxaero "
                 f"{p['jaxaero_flights_per_s']:.1f} flights/s -> {p['ratio']:.1f}x"
             )
         results["paired_rounds"] = pairs
@@ -1181,7 +1198,8 @@ def main(argv=None):
     if pairs:
         ratios = [p["ratio"] for p in pairs]
         median = float(np.median(ratios))
-        ok = median >= 100.0
+        # Every JSBSim flight of every round must have flown for its rate to count.
+        ok = median >= 100.0 and all(p["jsbsim_ok"] == p["jsbsim_flights"] for p in pairs)
         verdicts["throughput_float64_paired"] = dict(ratios=ratios, median=median, ok=ok)
         print(
             f"  [{_verdict(ok)}] throughput float64 (tol {main64['tol']:.0e}, N={main64['n']}), "
