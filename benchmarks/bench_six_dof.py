@@ -91,7 +91,7 @@ its VJP) over N states, giving the "ceiling" that the solve is compared to.
 
 Usage::
 
-    python benchmarks/bench_six_dof.py               # full run (about 4-5 min on 2 idle cores)
+    python benchmarks/bench_six_dof.py               # full run (about 7-8 min on 2 cores)
     python benchmarks/bench_six_dof.py --quick       # smoke version (< 1 min)
     python benchmarks/bench_six_dof.py --json /tmp/six_dof.json
 """
