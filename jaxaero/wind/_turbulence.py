@@ -361,7 +361,7 @@ class FourierModes(AbstractWindField):
         = -\sum_n \mathbf a_n \sin\theta_n\,\mathbf k_n\cdot(v - U)$ and
         $\tfrac12\nabla\times V = -\tfrac12\sum_n \sin\theta_n\,\mathbf k_n\times\mathbf a_n$.
 
-        Seven sums over the modes instead of the gradient's nine plus the time partial's
+        Six sums over the modes (three components each) instead of the gradient's nine
         (under ``vmap`` on CPU, each sum over the mode axis of every lane is what costs).
         """
         sin, _ = self._phases(position_n, t)
