@@ -78,7 +78,8 @@ after the other: the median of the per-round ratios (the ratio of the two blocks
 minutes apart is printed too).
 
 **Gradient.** ``jax.vmap`` over the winds of ``jax.grad`` (default adjoint:
-``RecursiveCheckpointAdjoint``) of ``sum_k (theta(t_k) - theta_trim)^2`` over 61
+``RecursiveCheckpointAdjoint``; the same solver, controller and tolerance as the throughput
+runs) of ``sum_k (theta(t_k) - theta_trim)^2`` over 61
 samples with respect to ALL leaves of ``aircraft.aero.tables`` (replaced by
 ``equinox.tree_at``), against the same loss evaluated forward. Both are
 ``jit(vmap(...))`` with the winds placed along the device mesh (the SPMD
@@ -563,7 +564,8 @@ def timed_run(compiled, *args, repeats=1, warm=False):
     return out, best
 
 
-def final_outputs(model, y0, controls, wind, tol, max_steps=16384):
+def fly(model, y0, controls, wind, tol, ts=None, max_steps=16384):
+    """The benchmark's 60 s flight: ``simulate`` with the chosen solver and controller."""
     pcoeff, icoeff = _GAINS
     dtype = jax.tree.leaves(y0)[0].dtype
     controller = diffrax.PIDController(
@@ -574,10 +576,11 @@ def final_outputs(model, y0, controls, wind, tol, max_steps=16384):
         safety=_SAFETY[0],
         step_ts=jnp.asarray(controls.times, dtype),
     )
-    tr = ja.simulate(
+    return ja.simulate(
         model,
         y0,
         t1=T_FINAL,
+        ts=ts,
         wind=wind,
         controls=controls,
         throw=False,
@@ -585,6 +588,10 @@ def final_outputs(model, y0, controls, wind, tol, max_steps=16384):
         stepsize_controller=controller,
         solver=SOLVERS[_SOLVER[0]](),
     )
+
+
+def final_outputs(model, y0, controls, wind, tol, max_steps=16384):
+    tr = fly(model, y0, controls, wind, tol, max_steps=max_steps)
     return dict(
         position=tr.position_ned[-1],
         success=tr.success,
@@ -843,18 +850,7 @@ def gradient_benchmark(model, y0, controls, winds, tol, repeats):
 
     def loss(tabs, wind):
         m = eqx.tree_at(lambda m: m.aircraft.aero.tables, model, tabs)
-        tr = ja.simulate(
-            m,
-            y0,
-            t1=T_FINAL,
-            ts=ts,
-            wind=wind,
-            controls=controls,
-            rtol=tol,
-            atol=tol,
-            throw=False,
-            solver=SOLVERS[_SOLVER[0]](),
-        )
+        tr = fly(m, y0, controls, wind, tol, ts=ts)
         return jnp.sum((tr.euler[:, 1] - theta_ref) ** 2)
 
     n = jax.tree.leaves(winds)[0].shape[0]

@@ -22,7 +22,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from .._custom_types import Array, Mat3, Scalar, Vec3
-from .._frames import matvec3, sincos
+from .._frames import cross3, dot3, matvec3, sincos
 from ._base import AbstractWindField
 from ._shear import _concrete, _require_positive, _require_shape
 
@@ -338,8 +338,8 @@ class FourierModes(AbstractWindField):
         contraction per lane is a batched small matrix product, about twice as slow on CPU).
         """
         moved = position_n - self.advection_ned * t
-        k = self.wave_vector
-        return sincos(k[0] * moved[0] + k[1] * moved[1] + k[2] * moved[2] + self.phase)
+        # dot3 and cross3 index the first axis, so they act column by column on (3, N).
+        return sincos(dot3(self.wave_vector, moved) + self.phase)
 
     def __call__(self, position_n: Vec3, t: Scalar) -> Vec3:
         _, cos = self._phases(position_n, t)
@@ -367,9 +367,5 @@ class FourierModes(AbstractWindField):
         sin, _ = self._phases(position_n, t)
         k, a = self.wave_vector, self.mode_velocity
         v = velocity_n - self.advection_ned
-        along = sin * (k[0] * v[0] + k[1] * v[1] + k[2] * v[2])
-        rate = -jnp.sum(a * along, axis=-1)
-        curl = jnp.stack(
-            [k[1] * a[2] - k[2] * a[1], k[2] * a[0] - k[0] * a[2], k[0] * a[1] - k[1] * a[0]]
-        )
-        return rate, -0.5 * jnp.sum(curl * sin, axis=-1)
+        rate = -jnp.sum(a * (sin * dot3(k, v)), axis=-1)
+        return rate, -0.5 * jnp.sum(cross3(k, a) * sin, axis=-1)
