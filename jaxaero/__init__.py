@@ -39,10 +39,10 @@ from .models import SixDofReference as SixDofReference
 from .models import SixDofReferenceState as SixDofReferenceState
 from .models import SixDofSequential as SixDofSequential
 from .models import SixDofState as SixDofState
-from .simulate import Trajectory as Trajectory
-from .simulate import simulate as simulate
+from ._simulate import Trajectory as Trajectory
+from ._simulate import simulate as simulate
 from .solvers import UnrolledTsit5 as UnrolledTsit5
-from .trim import TrimResult as TrimResult
-from .trim import trim as trim
+from ._trim import TrimResult as TrimResult
+from ._trim import trim as trim
 
 __version__ = "0.1.0"

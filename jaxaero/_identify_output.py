@@ -21,7 +21,7 @@ import optimistix as optx
 from ._frames import euler_from_quat, quat_from_euler, quat_mul, quat_y, quat_z
 from ._identify_data import ANGLES, LogData, column
 from ._identify_params import apply
-from .simulate import simulate
+from ._simulate import simulate
 from .wind import Calm, Constant
 
 _FAILED = 1e3  # residual (in σ) of a sample the solver could not reach

@@ -42,7 +42,7 @@ import numpy as np
 
 from .models import AbstractModel
 from .sampling import WindDistribution
-from .simulate import Trajectory, simulate
+from ._simulate import Trajectory, simulate
 
 __all__ = [
     "OUTCOMES",

@@ -200,7 +200,7 @@ def _simulate(args) -> int:
     from . import scenario as scenario_mod
     from ._sweep import OUTCOMES
     from .plotting import plot_trajectory
-    from .simulate import simulate
+    from ._simulate import simulate
 
     overrides = {"sweep": {"seed": args.seed}} if args.seed is not None else None
     scen = scenario_mod.load(args.config, overrides=overrides)

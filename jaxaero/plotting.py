@@ -370,7 +370,7 @@ def plot_trajectory(trajectory, path, *, title: str | None = None, overwrite: bo
 
     **Returns:** the list of paths written.
     """
-    from .simulate import Trajectory  # the plots need no JAX unless a trajectory is given
+    from ._simulate import Trajectory  # the plots need no JAX unless a trajectory is given
 
     if not isinstance(trajectory, Trajectory):
         raise ValueError(
