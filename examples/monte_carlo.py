@@ -42,7 +42,7 @@ def main():
     controls = ja.controls.half_cuban_eight()
 
     def start(w):  # the entry is air-relative in each sampled wind
-        return model.initial_state(position_ned=(0.0, 0.0, -1000.0), airspeed=90.0, wind=w)
+        return model.initial_state(position_n=(0.0, 0.0, -1000.0), airspeed=90.0, wind=w)
 
     result = ja.sweep(
         model,

@@ -1,6 +1,5 @@
 """``simulate``: integrate a flight model through a wind field with diffrax."""
 
-import dataclasses
 from typing import Any
 
 import diffrax
@@ -13,66 +12,39 @@ from jax.flatten_util import ravel_pytree
 from ._checks import concrete
 from ._custom_types import Array
 from .controls import AbstractControls
-from .models import AbstractModel
+from .models import AbstractModel, Outputs
 from .wind import AbstractWindField, Calm
 
 
 class Trajectory(eqx.Module):
     """A simulated flight, sampled at ``ts`` (leading axis of every field).
 
-    Positions and velocities: ``position_ned`` (navigation frame, m),
-    ``velocity_ned`` (kinematic, local NED, m/s), ``altitude`` (m),
-    ``latitude``, ``longitude`` (rad; on a flat Earth those of the
-    navigation-frame origin offset by the position). Air-relative:
-    ``airspeed`` (m/s), ``alpha``, ``beta`` (rad), the aerodynamic ``course``,
-    ``inclination``, ``bank`` (rad; recovered from the state for output only),
-    ``mach``, ``load_factor`` (aerodynamic plus thrust force along −z_Ā over
-    m g₀), ``specific_force_b`` (that force over the mass in body axes, m/s²:
-    what accelerometers at the c.g. read). ``wind_ned``: wind in local NED
-    (m/s; equal to the navigation-frame components on a flat Earth).
-    ``throttle`` and ``inputs`` (the inputs actually applied, after
-    saturation). 6-DoF models add ``body_rates`` (``ω^IB_B``, rad/s), ``euler``
-    (yaw, pitch, roll of the body, rad), ``aero_rates_b`` (``(p, q, r)_A``, the
-    body's rotation relative to the air mass, which the damping derivatives
-    see, rad/s) and ``aero_in_range`` (false where the aerodynamic data were
-    extrapolated or clamped); these are ``None`` for point-mass models.
-    ``position_ecef``: Earth-fixed position, m (on a flat Earth: the WGS-84 point of
-    the reported latitude, longitude and altitude). ``state``: the raw
-    model state. ``result``: diffrax's result code (``success`` is a boolean
-    view); ``stats``: solver statistics (number of steps, …).
+    ``outputs``: the model's derived quantities at each sample, a ``jaxaero.Outputs`` whose
+    fields (``position_n``, ``velocity_o``, ``altitude``, ``airspeed``, ``alpha``, ``euler``,
+    … see there) are also read directly: ``trajectory.altitude`` is
+    ``trajectory.outputs.altitude``. ``state``: the raw model state. ``result``: diffrax's
+    result code (``success`` is a boolean view); ``stats``: solver statistics (number of
+    steps, …).
 
-    Under ``jax.vmap`` with ``throw=False`` every element carries its own
-    ``result``: a failed trajectory is flagged there (its samples after the
-    failure are ``inf``), never silently filled with plausible numbers.
+    Under ``jax.vmap`` with ``throw=False`` every element carries its own ``result``: a
+    failed trajectory is flagged there (its samples after the failure are ``inf``), never
+    silently filled with plausible numbers.
     """
 
     ts: Array
     state: Any
     result: Any
     stats: dict
-    position_ned: Array
-    velocity_ned: Array
-    altitude: Array
-    latitude: Array
-    longitude: Array
-    airspeed: Array
-    alpha: Array
-    beta: Array
-    course: Array
-    inclination: Array
-    bank: Array
-    wind_ned: Array
-    throttle: Array
-    mach: Array
-    load_factor: Array
-    specific_force_b: Array
-    inputs: Any = None
-    quaternion_norm: Array | None = None
-    body_rates: Array | None = None
-    euler: Array | None = None
-    aero_rates_b: Array | None = None
-    aero_in_range: Array | None = None
-    position_ecef: Array | None = None
+    outputs: Outputs
+
+    def __getattr__(self, name: str):
+        # Only reached when normal lookup fails: forward the output names to ``outputs``.
+        if name.startswith("__") or name == "outputs":
+            raise AttributeError(name)
+        try:
+            return getattr(self.outputs, name)
+        except AttributeError:
+            raise AttributeError(f"Trajectory has no field {name!r}") from None
 
     @property
     def success(self) -> Array:
@@ -307,5 +279,5 @@ def _simulate(
         state=ys,
         result=sol.result,
         stats={k: sol.stats[k] for k in ("num_steps", "num_accepted_steps", "num_rejected_steps")},
-        **{f.name: getattr(outputs, f.name) for f in dataclasses.fields(outputs)},
+        outputs=outputs,
     )

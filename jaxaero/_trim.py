@@ -5,7 +5,6 @@
 (``initial_state``) and its steady-flight residual (``trim_residual``).
 """
 
-import warnings
 from typing import Any
 
 import equinox as eqx
@@ -14,6 +13,7 @@ import jax.numpy as jnp
 import numpy as np
 import optimistix as optx
 
+from ._deprecation import deprecated
 from ._frames import (
     dcm_b_abar,
     dcm_from_quat,
@@ -72,7 +72,7 @@ def trim(
     course: float | None = None,
     heading: float | None = None,
     hold: dict | None = None,
-    position_ned=None,
+    position_n=None,
     wind=None,
     t0: float = 0.0,
     initial_guess=None,
@@ -80,6 +80,7 @@ def trim(
     max_steps: int = 256,
     throw: bool = True,
     flight_path_angle: float | None = None,
+    position_ned=None,
 ) -> TrimResult:
     """Trim ``model`` for steady flight at an airspeed, altitude, inclination and turn rate.
 
@@ -92,7 +93,7 @@ def trim(
 
     **Arguments:**
 
-    - ``airspeed`` (m/s), ``altitude`` (m; or ``position_ned``, m), ``inclination``
+    - ``airspeed`` (m/s), ``altitude`` (m; or ``position_n``, m), ``inclination``
       (aerodynamic flight-path angle, rad, climb positive), ``turn_rate`` (rad/s about
       the local vertical, right positive).
     - ``course`` (aerodynamic course, rad, default 0) or ``heading`` (the body's yaw
@@ -106,17 +107,17 @@ def trim(
       ``(α, bank, *inputs)``).
     - ``tol`` (residual norm accepted), ``max_steps``, ``throw`` (raise ``ValueError``
       if no trim is found, else return ``success=False`` with a ``message``).
-    - ``flight_path_angle``: the old name of ``inclination`` (deprecated).
+    - ``flight_path_angle``, ``position_ned``: the old names of ``inclination`` and
+      ``position_n`` (deprecated).
 
     **Returns:** a ``TrimResult`` whose ``state`` is an initial state of ``model``.
     """
     if flight_path_angle is not None:
-        warnings.warn(
-            "trim(flight_path_angle=...) is deprecated; use inclination=... (rad).",
-            DeprecationWarning,
-            stacklevel=2,
-        )
+        deprecated("trim(flight_path_angle=...) is now trim(inclination=...) (rad).")
         inclination = flight_path_angle
+    if position_ned is not None:
+        deprecated("trim(position_ned=...) is now trim(position_n=...) (navigation frame, m).")
+        position_n = position_ned
     if not isinstance(model, AbstractModel):
         raise ValueError(
             f"trim: model must be a jaxaero model (an AbstractModel); got {type(model).__name__}."
@@ -125,12 +126,12 @@ def trim(
         raise ValueError(f"trim: airspeed must be positive (m/s); got {airspeed}.")
     if course is not None and heading is not None:
         raise ValueError("trim: give course or heading, not both (heading solves for the course).")
-    if position_ned is None:
+    if position_n is None:
         if altitude is None:
-            raise ValueError("trim needs altitude=... (m) or position_ned=(north, east, down).")
-        position_ned = (0.0, 0.0, -float(altitude))
+            raise ValueError("trim needs altitude=... (m) or position_n=(north, east, down).")
+        position_n = (0.0, 0.0, -float(altitude))
     wind = Calm() if wind is None else wind
-    position = model.earth.position_from_ned(jnp.asarray(position_ned, dtype=float))
+    position = model.earth.position_from_n(jnp.asarray(position_n, dtype=float))
     dtype = position.dtype
     position_n = model.earth.position_n(position)
     airspeed_, gamma, psi_dot, t0_ = (
@@ -184,7 +185,7 @@ def trim(
             keywords.update(body_rates=dcm_b_abar(alpha, beta) @ turn_abar, rates="ned")
         keywords = {k: v for k, v in keywords.items() if k in model.initial_keywords}
         state = model.initial_state(
-            position_ned=position_n,
+            position_n=position_n,
             airspeed=airspeed_,
             course=chi,
             inclination=gamma,

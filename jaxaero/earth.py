@@ -25,6 +25,7 @@ import equinox as eqx
 import jax.numpy as jnp
 
 from ._custom_types import Array, Mat3, Scalar, Vec3
+from ._deprecation import deprecated
 
 # WGS-84 (NIMA TR8350.2), with J2 as in DESIGN.md §6 (NESC check cases).
 WGS84_SEMI_MAJOR_AXIS = 6378137.0  # m
@@ -57,8 +58,16 @@ class AbstractEarth(eqx.Module):
         """Navigation-frame NED position (m) of a position state."""
 
     @abc.abstractmethod
-    def position_from_ned(self, position_ned: Vec3) -> Vec3:
+    def position_from_n(self, position_n: Vec3) -> Vec3:
         """Position state of a navigation-frame NED position (m)."""
+
+    def position_from_ned(self, position_ned: Vec3) -> Vec3:
+        """Deprecated name of ``position_from_n``."""
+        deprecated(
+            "earth.position_from_ned is now earth.position_from_n (frame suffix _n: navigation "
+            "frame); the old name goes in the next release."
+        )
+        return self.position_from_n(position_ned)
 
     @abc.abstractmethod
     def position_from_geodetic(self, latitude: Scalar, longitude: Scalar, altitude: Scalar) -> Vec3:
@@ -124,8 +133,8 @@ class FlatEarth(AbstractEarth):
     def position_n(self, position):
         return position
 
-    def position_from_ned(self, position_ned):
-        return jnp.asarray(position_ned)
+    def position_from_n(self, position_n):
+        return jnp.asarray(position_n)
 
     def position_from_geodetic(self, latitude, longitude, altitude):
         m, n = _radii(jnp.asarray(self.origin_latitude))
@@ -178,7 +187,7 @@ class WGS84(AbstractEarth):
     **Arguments:**
 
     - ``origin_latitude``, ``origin_longitude``: rad; the navigation frame
-      ``N`` (in which wind fields are evaluated and ``position_ned`` is
+      ``N`` (in which wind fields are evaluated and ``position_n`` is
       reported) is the NED frame at this point, at sea level.
     - ``semi_major_axis``, ``flattening``, ``rotation_rate``, ``gm``, ``j2``:
       the ellipsoid's constants (WGS-84 by default). ``spherical_earth``
@@ -258,10 +267,10 @@ class WGS84(AbstractEarth):
         r0_e, m_e_n = self._origin()
         return m_e_n.T.astype(position.dtype) @ (position - r0_e.astype(position.dtype))
 
-    def position_from_ned(self, position_ned):
+    def position_from_n(self, position_n):
         r0_e, m_e_n = self._origin()
-        position_ned = jnp.asarray(position_ned)
-        return r0_e.astype(position_ned.dtype) + m_e_n.astype(position_ned.dtype) @ position_ned
+        position_n = jnp.asarray(position_n)
+        return r0_e.astype(position_n.dtype) + m_e_n.astype(position_n.dtype) @ position_n
 
     def position_from_geodetic(self, latitude, longitude, altitude):
         return self.ecef(jnp.asarray(latitude), jnp.asarray(longitude), jnp.asarray(altitude))

@@ -243,7 +243,7 @@ def test_user_atmosphere_flies():
 
     def fly(atmosphere):
         model = ja.PointMassQuaternion(aircraft, atmosphere=atmosphere)
-        y0 = model.initial_state(position_ned=(0.0, 0.0, -1000.0), airspeed=60.0)
+        y0 = model.initial_state(position_n=(0.0, 0.0, -1000.0), airspeed=60.0)
         tr = ja.simulate(model, y0, t1=1.0, ts=ts, controls=controls, rtol=1e-10, atol=1e-10)
         assert tr.success
         return tr
@@ -252,5 +252,5 @@ def test_user_atmosphere_flies():
     a = np.sqrt(GAMMA * R_AIR * 250.0)
     np.testing.assert_allclose(user.mach, user.airspeed / a, rtol=1e-12)
     same = fly(ja.ConstantAtmosphere(temperature=250.0, pressure=60000.0))
-    np.testing.assert_allclose(user.position_ned, same.position_ned, rtol=1e-9, atol=1e-9)
-    np.testing.assert_allclose(user.velocity_ned, same.velocity_ned, rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(user.position_n, same.position_n, rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(user.velocity_o, same.velocity_o, rtol=1e-9, atol=1e-9)

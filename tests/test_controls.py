@@ -57,7 +57,7 @@ def cuban_entry():
     """SixDofSequential entering the Half-Cuban Eight: 0 … 3 s, across the 2 s and 2.5 s kinks."""
     model = ja.SixDofSequential(AEROBATIC)
     y0 = model.initial_state(
-        position_ned=(0.0, 0.0, -1000.0), airspeed=90.0, alpha=0.04, throttle=1.0
+        position_n=(0.0, 0.0, -1000.0), airspeed=90.0, alpha=0.04, throttle=1.0
     )
     guidance = ja.controls.half_cuban_eight()
     return model, y0, guidance, ja.controls.Autopilot(guidance, model)
@@ -100,7 +100,7 @@ class _Kinked(ja.controls.AbstractControls):
 
 def test_custom_controls_breakpoints_are_honoured():
     model = ja.PointMassQuaternion(AEROBATIC)
-    y0 = model.initial_state(position_ned=(0.0, 0.0, -1000.0), airspeed=80.0)
+    y0 = model.initial_state(position_n=(0.0, 0.0, -1000.0), airspeed=80.0)
     controls = _Kinked(jnp.asarray(1.3))
     kw = dict(t1=3.0, **TOL)
     default = ja.simulate(model, y0, controls=controls, **kw)
@@ -123,7 +123,7 @@ def test_plain_lambda_is_still_accepted():
     are constants folded into the compiled program, the others' are its arguments.
     """
     model = ja.PointMassQuaternion(AEROBATIC)
-    y0 = model.initial_state(position_ned=(0.0, 0.0, -1000.0), airspeed=80.0)
+    y0 = model.initial_state(position_n=(0.0, 0.0, -1000.0), airspeed=80.0)
     u = ja.PointMassInputs(alpha=0.06, roll_rate=0.1, throttle=0.7)
     kw = dict(t1=2.0, ts=jnp.linspace(0.0, 2.0, 5), **TOL)
     by_lambda = ja.simulate(model, y0, controls=lambda t, y: u, **kw)
@@ -143,7 +143,7 @@ def test_stability_augmentation_formula(model_cls):
     the body Euler angles of ``Trajectory.euler`` and ``Trajectory.body_rates`` (1e-12)."""
     model = model_cls(AEROBATIC)
     y0 = model.initial_state(
-        position_ned=(0.0, 0.0, -1000.0), airspeed=80.0, alpha=0.05, throttle=0.7
+        position_n=(0.0, 0.0, -1000.0), airspeed=80.0, alpha=0.05, throttle=0.7
     )
     schedule = ja.controls.Schedule(
         [0.0, 0.5, 1.0, 1.5, 2.0],

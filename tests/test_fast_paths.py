@@ -65,7 +65,7 @@ def test_sincos_derivatives_are_exact():
 def _turbulence(key=0):
     return ja.wind.FrozenTurbulence(jax.random.PRNGKey(key), sigma=1.7, length_scale=250.0,
                                     num_modes=16, kappa_range=(0.05, 20.0),
-                                    advection_ned=(3.0, -2.0, 0.0))  # fmt: skip
+                                    advection_n=(3.0, -2.0, 0.0))  # fmt: skip
 
 
 @pytest.mark.parametrize("kind", ["turbulence", "sum"])
@@ -88,7 +88,7 @@ def test_closed_form_wind_jacobian_equals_jacfwd(kind):
     def g(sigma, fn):
         f = ja.wind.FrozenTurbulence(jax.random.PRNGKey(0), sigma=sigma, length_scale=250.0,
                                      num_modes=16, kappa_range=(0.05, 20.0),
-                                     advection_ned=(3.0, -2.0, 0.0))  # fmt: skip
+                                     advection_n=(3.0, -2.0, 0.0))  # fmt: skip
         return fn(f)
 
     p, t = points[0], times[0]
@@ -138,7 +138,7 @@ def test_end_points_saving_equals_traced_ts():
     """Default ts (ends only, no per-step interpolation) vs the same times passed traced."""
     model = ja.PointMassQuaternion(ja.aircraft.aerobatic())
     wind = _turbulence()
-    y0 = model.initial_state(position_ned=(0.0, 0.0, -1000.0), airspeed=80.0, wind=wind)
+    y0 = model.initial_state(position_n=(0.0, 0.0, -1000.0), airspeed=80.0, wind=wind)
     controls = ja.PointMassInputs(alpha=0.05, throttle=0.6)
 
     @jax.jit
@@ -149,15 +149,15 @@ def test_end_points_saving_equals_traced_ts():
     ends = ja.simulate(model, y0, t1=5.0, wind=wind, controls=controls, throw=False)
     other = traced(jnp.asarray([0.0, 5.0]))
     assert ends.success and other.success
-    np.testing.assert_allclose(ends.position_ned, other.position_ned, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(ends.position_n, other.position_n, rtol=0, atol=1e-9)
     np.testing.assert_array_equal(ends.ts, other.ts)
     # A flight that runs out of steps: the last sample is inf on both paths.
     short = ja.simulate(model, y0, t1=5.0, wind=wind, controls=controls, throw=False,
                         max_steps=3)  # fmt: skip
     assert not short.success
-    assert np.all(np.isinf(np.asarray(short.position_ned[-1])))
+    assert np.all(np.isinf(np.asarray(short.position_n[-1])))
     assert np.isinf(np.asarray(short.ts[-1]))
-    np.testing.assert_array_equal(short.position_ned[0], ends.position_ned[0])
+    np.testing.assert_array_equal(short.position_n[0], ends.position_n[0])
 
 
 def test_small_vector_products_equal_numpy():
@@ -192,7 +192,7 @@ def test_turbulence_modes_against_numpy_formula():
 
     def numpy_wind(sigma, length_scale, r, t):
         k = np.asarray(field.kappa) / length_scale * np.asarray(field.wave_direction)  # (3, N)
-        theta = (r - np.asarray(field.advection_ned) * t) @ k + np.asarray(field.phase)
+        theta = (r - np.asarray(field.advection_n) * t) @ k + np.asarray(field.phase)
         a = sigma * np.asarray(field.amplitude) * np.asarray(field.velocity_direction)
         return a @ np.cos(theta)
 
@@ -204,7 +204,7 @@ def test_turbulence_modes_against_numpy_formula():
     def wind_at(sigma, length_scale):
         f = ja.wind.FrozenTurbulence(jax.random.PRNGKey(0), sigma, length_scale, num_modes=16,
                                      kappa_range=(0.05, 20.0),
-                                     advection_ned=(3.0, -2.0, 0.0))  # fmt: skip
+                                     advection_n=(3.0, -2.0, 0.0))  # fmt: skip
         return f.prepared()(jnp.asarray(points[0]), times[3])
 
     d_sigma, d_length = jax.jacfwd(wind_at, argnums=(0, 1))(1.7, 250.0)
@@ -228,7 +228,7 @@ def _pm_flight():
                                reference_altitude=1000.0) + ja.wind.TravellingGust(
         amplitude=(1.0, 2.0, 4.0), direction=(1.0, 0.0, 0.0), length=120.0, speed=5.0,
         start=200.0)  # fmt: skip
-    y0 = model.initial_state(position_ned=(0.0, 0.0, -1000.0), airspeed=90.0, wind=wind)
+    y0 = model.initial_state(position_n=(0.0, 0.0, -1000.0), airspeed=90.0, wind=wind)
     return model, wind, y0, ja.controls.half_cuban_eight()
 
 
@@ -243,19 +243,19 @@ def test_unrolled_tsit5_is_diffrax_tsit5():
     fixed = dict(stepsize_controller=diffrax.ConstantStepSize(), dt0=0.07)
     a = ja.simulate(model, y0, solver=diffrax.Tsit5(), **fixed, **kw)
     b = ja.simulate(model, y0, solver=ja.UnrolledTsit5(), **fixed, **kw)
-    np.testing.assert_allclose(b.position_ned, a.position_ned, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(b.position_n, a.position_n, rtol=0, atol=1e-9)
     np.testing.assert_allclose(b.airspeed, a.airspeed, rtol=0, atol=1e-10)
 
     jumps = diffrax.PIDController(rtol=1e-7, atol=1e-7, jump_ts=jnp.asarray(controls.times))
     a = ja.simulate(model, y0, solver=diffrax.Tsit5(), stepsize_controller=jumps, **kw)
     b = ja.simulate(model, y0, solver=ja.UnrolledTsit5(), stepsize_controller=jumps, **kw)
     assert int(a.stats["num_steps"]) == int(b.stats["num_steps"])
-    np.testing.assert_allclose(b.position_ned, a.position_ned, rtol=0, atol=1e-6)
+    np.testing.assert_allclose(b.position_n, a.position_n, rtol=0, atol=1e-6)
 
     def final_north(shear_gradient, solver):
         w = eqx.tree_at(lambda w: w.fields[0].gradient, wind, shear_gradient)
         tr = ja.simulate(model, y0, t1=8.0, wind=w, controls=controls, solver=solver)
-        return tr.position_ned[-1, 0]
+        return tr.position_n[-1, 0]
 
     g0 = jnp.asarray([0.01, 0.0, 0.0])
     ga = jax.grad(final_north)(g0, diffrax.Tsit5())

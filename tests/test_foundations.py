@@ -124,7 +124,7 @@ def test_wgs84_geodetic_ecef_round_trip():
 def test_wgs84_navigation_frame_round_trip():
     earth = ja.WGS84(origin_latitude=0.6, origin_longitude=-1.2)
     r_n = jnp.array([12000.0, -5000.0, -9000.0])
-    position = earth.position_from_ned(r_n)
+    position = earth.position_from_n(r_n)
     np.testing.assert_allclose(earth.position_n(position), r_n, atol=1e-7)
     origin = earth.position_from_geodetic(0.6, -1.2, 0.0)
     np.testing.assert_allclose(earth.position_n(origin), 0.0, atol=1e-7)

@@ -28,7 +28,7 @@ How JSBSim is set up, and why:
   and the altitudes compared are geodetic.
 - Wind: the field is defined as in jaxaero — navigation-frame (NED at the drop point) wind
   components as functions of the exact geodetic height of the point (jaxaero computes it
-  from ``r_N`` with ``earth.position_from_ned``; JSBSim reports it). JSBSim's
+  from ``r_N`` with ``earth.position_from_n``; JSBSim reports it). JSBSim's
   ``atmosphere/wind-{north,east,down}-fps`` are the velocity of the air in *its* local NED
   frame, which is the geodetic NED frame at the vehicle (checked below from its ECEF
   velocity; rotating the wind with the geocentric latitude instead puts 0.2 ft of error in
@@ -111,7 +111,7 @@ def wind_ft(h_ft, xp):
 
 def wind_n(position_n, t, earth):
     """The same field for jaxaero (m/s), at the exact geodetic height of ``position_n``."""
-    h_ft = earth.geodetic(earth.position_from_ned(position_n))[2] / FT
+    h_ft = earth.geodetic(earth.position_from_n(position_n))[2] / FT
     return FT * jnp.stack(wind_ft(h_ft, jnp))
 
 
@@ -324,7 +324,7 @@ def fly_jaxaero(start, ts, atmosphere):
     model = ja.PointMassQuaternion(sphere, earth=earth, atmosphere=atmosphere)
     wind = ja.wind.Function(wind_n, earth)
     y0 = model.initial_state(
-        latitude=lat0, longitude=lon0, altitude=h0_ft * FT, velocity_ned=jnp.zeros(3), wind=wind
+        latitude=lat0, longitude=lon0, altitude=h0_ft * FT, velocity_o=jnp.zeros(3), wind=wind
     )
     traj = ja.simulate(
         model, y0, t1=ts[-1], wind=wind, controls=no_inputs, ts=ts, rtol=1e-11, atol=1e-11
@@ -349,7 +349,7 @@ def differences(jsb, traj):
         north=(m + h) * (jsb["lat"] - np.asarray(traj.latitude)) / FT,
         east=(n + h) * np.cos(jsb["lat"]) * (jsb["lon"] - np.asarray(traj.longitude)) / FT,
         velocity=np.stack([jsb["vn"], jsb["ve"], jsb["vd"]], -1)
-        - np.asarray(traj.velocity_ned) / FT,
+        - np.asarray(traj.velocity_o) / FT,
         airspeed=jsb["vtas"] - np.asarray(traj.airspeed) / FT,
     )
 

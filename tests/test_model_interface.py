@@ -63,11 +63,11 @@ def outputs_at(model, state, wind=None, inputs=None):
 @pytest.mark.parametrize("cls", ALL_MODELS, ids=lambda c: c.__name__)
 def test_every_model_takes_the_same_keywords_and_refuses_clearly(cls):
     model = cls(AEROBATIC)
-    base = dict(position_ned=(0.0, 0.0, -1000.0), airspeed=60.0, course=0.2)
+    base = dict(position_n=(0.0, 0.0, -1000.0), airspeed=60.0, course=0.2)
     model.initial_state(**base)  # the common keywords work everywhere
-    with pytest.raises(ValueError, match="either a kinematic velocity_ned or an airspeed"):
-        model.initial_state(**base, velocity_ned=(60.0, 0.0, 0.0))
-    with pytest.raises(ValueError, match="either position_ned or latitude"):
+    with pytest.raises(ValueError, match="either a kinematic velocity_o or an airspeed"):
+        model.initial_state(**base, velocity_o=(60.0, 0.0, 0.0))
+    with pytest.raises(ValueError, match="either position_n or latitude"):
         model.initial_state(**base, altitude=100.0)
     refused = [k for k in ("alpha", "euler", "body_rates", "throttle", "roll_rate")
                if k not in model.initial_keywords]  # fmt: skip
@@ -84,20 +84,20 @@ def test_every_model_takes_the_same_keywords_and_refuses_clearly(cls):
 
 @pytest.mark.parametrize("cls", [ja.SixDofSequential, ja.SixDofReference], ids=lambda c: c.__name__)
 def test_euler_and_velocity_give_the_textbook_air_angles(cls):
-    """With ``euler`` and ``velocity_ned`` the air-relative angles follow from
+    """With ``euler`` and ``velocity_o`` the air-relative angles follow from
     ``V_A,B = M_BO (V_K − V_W)`` (NumPy product of elementary rotations here), and the
     attitude is the one given: to 1e-12 (round-off)."""
     model = cls(AEROBATIC)
     euler = np.array([0.7, 0.12, -0.3])
     v_k = np.array([50.0, 20.0, -3.0])
-    wind = ja.wind.Constant(velocity_ned=(4.0, -6.0, 0.5))
+    wind = ja.wind.Constant(velocity_n=(4.0, -6.0, 0.5))
     y0 = model.initial_state(
-        position_ned=(0.0, 0.0, -500.0), velocity_ned=v_k, euler=euler, wind=wind
+        position_n=(0.0, 0.0, -500.0), velocity_o=v_k, euler=euler, wind=wind
     )
     out = outputs_at(model, y0, wind)
     v_a_b = dcm_b_o(*euler) @ (v_k - np.array([4.0, -6.0, 0.5]))
     np.testing.assert_allclose(out.euler, euler, atol=1e-12)
-    np.testing.assert_allclose(out.velocity_ned, v_k, atol=1e-11)
+    np.testing.assert_allclose(out.velocity_o, v_k, atol=1e-11)
     np.testing.assert_allclose(out.airspeed, np.linalg.norm(v_a_b), rtol=1e-13)
     np.testing.assert_allclose(out.alpha, np.arctan2(v_a_b[2], v_a_b[0]), atol=1e-12)
     np.testing.assert_allclose(out.beta, np.arcsin(v_a_b[1] / np.linalg.norm(v_a_b)), atol=1e-12)
@@ -105,14 +105,14 @@ def test_euler_and_velocity_give_the_textbook_air_angles(cls):
 
 def test_both_six_dof_models_start_in_the_same_physical_state_from_euler():
     """``euler`` + airspeed + α, β: both 6-DoF models agree on every output (model A vs B)."""
-    kw = dict(position_ned=(0.0, 0.0, -800.0), airspeed=70.0, alpha=0.08, beta=-0.03,
+    kw = dict(position_n=(0.0, 0.0, -800.0), airspeed=70.0, alpha=0.08, beta=-0.03,
               euler=(1.1, 0.2, 0.4), body_rates=(0.1, -0.05, 0.02))  # fmt: skip
     outs = []
     for cls in (ja.SixDofSequential, ja.SixDofReference):
         m = cls(AEROBATIC)
         outs.append(outputs_at(m, m.initial_state(**kw)))
     a, b = outs
-    for name in ("velocity_ned", "airspeed", "alpha", "beta", "euler", "body_rates", "course",
+    for name in ("velocity_o", "airspeed", "alpha", "beta", "euler", "body_rates", "course",
                  "inclination", "bank", "specific_force_b", "aero_rates_b"):  # fmt: skip
         np.testing.assert_allclose(getattr(a, name), getattr(b, name), atol=1e-12, err_msg=name)
     np.testing.assert_allclose(a.euler, (1.1, 0.2, 0.4), atol=1e-12)
@@ -140,7 +140,7 @@ def test_body_rates_relative_to_earth_ned_or_inertial_on_wgs84():
     kw = dict(altitude=3000.0, airspeed=200.0, euler=euler, body_rates=given)
     states = {r: model.initial_state(**kw, rates=r) for r in ("earth", "ned", "inertial")}
     out = outputs_at(model, states["earth"])
-    earth, transport = wgs84_frame_rates(0.8, 3000.0, np.asarray(out.velocity_ned))
+    earth, transport = wgs84_frame_rates(0.8, 3000.0, np.asarray(out.velocity_o))
     m = dcm_b_o(*euler)
     np.testing.assert_allclose(states["inertial"].body_rates, given, atol=1e-15)
     np.testing.assert_allclose(states["earth"].body_rates, given + m @ earth, atol=1e-15)
@@ -201,7 +201,7 @@ def test_damping_sees_the_rotation_relative_to_the_air_mass_on_wgs84():
             expected = np.asarray(tr.body_rates[k]) - m_b_o @ (omega_ie_o + omega_w_o)
             np.testing.assert_allclose(tr.aero_rates_b[k], expected, atol=1e-12)
             _, transport = wgs84_frame_rates(
-                float(tr.latitude[k]), float(tr.altitude[k]), np.asarray(tr.velocity_ned[k])
+                float(tr.latitude[k]), float(tr.altitude[k]), np.asarray(tr.velocity_o[k])
             )
             assert np.linalg.norm(transport) > 2e-5
 
@@ -283,14 +283,14 @@ def test_sphere_flies_in_both_six_dof_models_without_span_or_chord():
     sphere = ja.aircraft.Sphere(mass=10.0, reference_area=0.05, drag_coefficient=0.3,
                                 inertia=0.2 * np.eye(3))  # fmt: skip
     wind = ja.wind.LinearShear(wind_at_reference=(0.0, 3.0, 0.0), gradient=(0.0, 0.01, 0.0))
-    kw = dict(position_ned=(0.0, 0.0, -500.0), velocity_ned=(30.0, 0.0, -5.0), wind=wind)
+    kw = dict(position_n=(0.0, 0.0, -500.0), velocity_o=(30.0, 0.0, -5.0), wind=wind)
     ts = jnp.linspace(0.0, 5.0, 6)
     tight = dict(rtol=1e-10, atol=1e-10)
     paths = []
     for cls in (ja.PointMassQuaternion, ja.SixDofSequential, ja.SixDofReference):
         model = cls(sphere)
         tr = ja.simulate(model, model.initial_state(**kw), t1=5.0, ts=ts, wind=wind, **tight)
-        paths.append(np.asarray(tr.position_ned))
+        paths.append(np.asarray(tr.position_n))
         if tr.body_rates is not None:
             np.testing.assert_allclose(tr.body_rates, tr.body_rates[:1].repeat(6, 0), atol=1e-12)
     np.testing.assert_allclose(paths[1], paths[0], atol=1e-7)
@@ -308,7 +308,7 @@ def test_reference_model_starts_from_rest_like_a_falling_sphere():
     sphere = ja.aircraft.Sphere(mass=14.59, reference_area=0.018, drag_coefficient=0.1,
                                 inertia=4.88 * np.eye(3))  # fmt: skip
     model = ja.SixDofReference(sphere)
-    y0 = model.initial_state(position_ned=(0.0, 0.0, -9144.0), airspeed=0.0)
+    y0 = model.initial_state(position_n=(0.0, 0.0, -9144.0), airspeed=0.0)
     tr = ja.simulate(model, y0, t1=1.0, ts=jnp.linspace(0.0, 1.0, 3), rtol=1e-10, atol=1e-10)
     np.testing.assert_allclose(tr.altitude[-1], 9144.0 - 0.5 * 9.80665, atol=1e-3)
     assert bool(tr.success)

@@ -37,7 +37,7 @@ def shear_east(r, t, p):
 
 
 WINDS = {
-    7: ja.wind.Constant(velocity_ned=(0.0, 20.0 * FT, 0.0)),
+    7: ja.wind.Constant(velocity_n=(0.0, 20.0 * FT, 0.0)),
     8: ja.wind.Function(shear_east),
 }
 
@@ -49,7 +49,7 @@ def flights():
     out = {}
     for case, wind in WINDS.items():
         y0 = model.initial_state(
-            latitude=0.0, longitude=0.0, altitude=30000.0 * FT, velocity_ned=jnp.zeros(3), wind=wind
+            latitude=0.0, longitude=0.0, altitude=30000.0 * FT, velocity_o=jnp.zeros(3), wind=wind
         )
         out[case] = ja.simulate(
             model, y0, t1=30.0, wind=wind, ts=jnp.linspace(0.0, 30.0, 301), rtol=1e-12, atol=1e-12
@@ -68,7 +68,7 @@ def load(shared_dir, case, sim):
 def test_nesc_against_closest_reference(flights, shared_dir, case):
     tr = flights[case]
     altitude_ft = np.asarray(tr.altitude) / FT
-    v_ft = np.asarray(tr.velocity_ned) / FT
+    v_ft = np.asarray(tr.velocity_o) / FT
     if shared_dir is None or not (shared_dir / "nesc").is_dir():
         alt, east, down = PUBLISHED_SIM04[case]
         assert abs(altitude_ft[-1] - alt) <= 0.05
@@ -99,7 +99,7 @@ def test_nesc_against_closest_reference(flights, shared_dir, case):
         tas_ft = ref["trueAirspeed_nmi_h"] * 6076.11549 / 3600.0
         np.testing.assert_allclose(np.asarray(tr.airspeed) / FT, tas_ft, atol=0.005)
     else:
-        wind_ft = np.asarray(tr.wind_ned) / FT
+        wind_ft = np.asarray(tr.wind_o) / FT
         tas = np.linalg.norm(v_ft - wind_ft, axis=1)
         np.testing.assert_allclose(np.asarray(tr.airspeed) / FT, tas, rtol=1e-10)
     # The published endpoint as well, so a change of the CSVs cannot hide a regression.

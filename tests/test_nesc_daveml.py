@@ -105,19 +105,19 @@ def vehicle(models, case):
 def initial(case):
     v = 1000.0 * FT  # √2000 ft/s at 45° from the vertical: 1000 ft/s each way
     if case == 1:
-        return dict(altitude=30000.0 * FT, velocity_ned=jnp.zeros(3), euler=(0.0, 0.0, 0.0),
+        return dict(altitude=30000.0 * FT, velocity_o=jnp.zeros(3), euler=(0.0, 0.0, 0.0),
                     body_rates=(0.0, 0.0, 0.0), rates="inertial")  # fmt: skip
     if case in (2, 3):
-        return dict(altitude=30000.0 * FT, velocity_ned=jnp.zeros(3), euler=(0.0, 0.0, 0.0),
+        return dict(altitude=30000.0 * FT, velocity_o=jnp.zeros(3), euler=(0.0, 0.0, 0.0),
                     body_rates=np.array([10.0, 20.0, 30.0]) * DEG, rates="inertial")  # fmt: skip
     if case == 9:
         return dict(
             altitude=0.0,
-            velocity_ned=(0.0, v, -v),
+            velocity_o=(0.0, v, -v),
             euler=(np.pi / 2, 0.0, 0.0),
             body_rates=(0.0, 0.0, 0.0),
         )  # fmt: skip  (rates relative to the Earth)
-    return dict(altitude=0.0, velocity_ned=(v, 0.0, -v), euler=(0.0, 0.0, 0.0),
+    return dict(altitude=0.0, velocity_o=(v, 0.0, -v), euler=(0.0, 0.0, 0.0),
                 body_rates=(0.0, 0.0, 0.0))  # fmt: skip
 
 
@@ -130,7 +130,7 @@ def test_daveml_vehicles_match_nasa_references(nesc, case):
     tr = ja.simulate(model, y0, t1=30.0, ts=jnp.linspace(0.0, 30.0, 301), rtol=1e-12, atol=1e-12)
     ours = {"altitudeMsl_ft": np.asarray(tr.altitude) / FT}
     for j, c in enumerate("XYZ"):
-        ours[f"feVelocity_ft_s_{c}"] = np.asarray(tr.velocity_ned[:, j]) / FT
+        ours[f"feVelocity_ft_s_{c}"] = np.asarray(tr.velocity_o[:, j]) / FT
     for j, c in enumerate(("Yaw", "Pitch", "Roll")):
         ours[f"eulerAngle_deg_{c}"] = np.asarray(tr.euler[:, j]) / DEG
     for j, c in enumerate(("Roll", "Pitch", "Yaw")):

@@ -21,7 +21,7 @@ T_LOOP = float(LOOP.times[-1])
 
 def entry(model, **kw):
     kw.setdefault("airspeed", 90.0)
-    return model.initial_state(position_ned=(0.0, 0.0, -1000.0), **kw)
+    return model.initial_state(position_n=(0.0, 0.0, -1000.0), **kw)
 
 
 # A banked, climbing, rolling manoeuvre that stays well away from γ = ±90° (for the angle model).
@@ -38,7 +38,7 @@ TURN = ja.controls.Schedule(
 
 def strong_wind(key=0):
     """Shear in all three components + a downburst + a travelling gust + frozen turbulence."""
-    return rough_air(key, num_modes=64, advection_ned=(3.0, -4.0, 0.0))
+    return rough_air(key, num_modes=64, advection_n=(3.0, -4.0, 0.0))
 
 
 @pytest.fixture(scope="module")
@@ -57,19 +57,19 @@ def test_maneuvers_fly_as_documented(still_cuban):
     assert np.degrees(tr.inclination.min()) < -40.0  # the 45° down line
     ts = jnp.linspace(0.0, T_LOOP, 401)
     loop = ja.simulate(FLAT, entry(FLAT), t1=T_LOOP, ts=ts, controls=LOOP, **TIGHT)
-    v = np.asarray(loop.velocity_ned)
+    v = np.asarray(loop.velocity_o)
     path_angle = np.unwrap(np.arctan2(-v[:, 2], v[:, 0]))
     np.testing.assert_allclose(np.degrees(path_angle[-1]), 360.0, atol=2.0)
 
 
 def test_no_wind_aerodynamic_equals_kinematic(still_cuban):
     tr = still_cuban
-    v = np.asarray(tr.velocity_ned)
+    v = np.asarray(tr.velocity_o)
     np.testing.assert_allclose(np.linalg.norm(v, axis=1), tr.airspeed, rtol=1e-12)
     np.testing.assert_allclose(
         np.arctan2(-v[:, 2], np.hypot(v[:, 0], v[:, 1])), tr.inclination, atol=1e-9
     )
-    np.testing.assert_allclose(tr.wind_ned, 0.0)
+    np.testing.assert_allclose(tr.wind_o, 0.0)
 
 
 def test_galilean_invariance_in_steady_wind(still_cuban):
@@ -80,16 +80,16 @@ def test_galilean_invariance_in_steady_wind(still_cuban):
     rtol = atol = 1e-10; 1e-6 m over a 1.7 km manoeuvre is integration error.
     """
     w = jnp.array([7.0, -11.0, 0.0])
-    wind = ja.wind.Constant(velocity_ned=w)
+    wind = ja.wind.Constant(velocity_n=w)
     ts = still_cuban.ts
     tr = ja.simulate(
         FLAT, entry(FLAT, wind=wind), t1=T_CUBAN, ts=ts, wind=wind, controls=CUBAN, **TIGHT
     )
     np.testing.assert_allclose(
-        tr.position_ned, still_cuban.position_ned + ts[:, None] * w, atol=1e-6
+        tr.position_n, still_cuban.position_n + ts[:, None] * w, atol=1e-6
     )
     np.testing.assert_allclose(tr.airspeed, still_cuban.airspeed, atol=1e-8)
-    np.testing.assert_allclose(tr.velocity_ned, still_cuban.velocity_ned + w, atol=1e-8)
+    np.testing.assert_allclose(tr.velocity_o, still_cuban.velocity_o + w, atol=1e-8)
 
 
 @pytest.mark.parametrize("earth", [ja.FlatEarth(), ja.WGS84(origin_latitude=0.8)], ids=str)
@@ -105,7 +105,7 @@ def test_quaternion_model_equals_angle_model_in_varying_wind(earth):
     q_model = ja.PointMassQuaternion(AEROBATIC, earth=earth)
     a_model = ja.PointMassAngles(AEROBATIC, earth=earth)
     kw = dict(
-        position_ned=(0.0, 0.0, -800.0), airspeed=75.0, course=0.3, inclination=0.05, bank=0.1
+        position_n=(0.0, 0.0, -800.0), airspeed=75.0, course=0.3, inclination=0.05, bank=0.1
     )
     tq = ja.simulate(
         q_model, q_model.initial_state(**kw), t1=14.0, ts=ts, wind=wind, controls=TURN, **TIGHT
@@ -114,7 +114,7 @@ def test_quaternion_model_equals_angle_model_in_varying_wind(earth):
         a_model, a_model.initial_state(**kw), t1=14.0, ts=ts, wind=wind, controls=TURN, **TIGHT
     )
     assert np.ptp(np.asarray(tq.bank)) > 0.8  # the manoeuvre does roll
-    np.testing.assert_allclose(tq.position_ned, ta.position_ned, atol=1e-5)
+    np.testing.assert_allclose(tq.position_n, ta.position_n, atol=1e-5)
     np.testing.assert_allclose(tq.airspeed, ta.airspeed, atol=1e-7)
     np.testing.assert_allclose(tq.inclination, ta.inclination, atol=1e-7)
     np.testing.assert_allclose(jnp.cos(tq.course - ta.course), 1.0, atol=1e-12)
@@ -213,14 +213,14 @@ def test_drag_body_in_strong_wind_matches_kinematic_formulation(earth):
     model = ja.PointMassQuaternion(sphere, earth=earth)
     wind = strong_wind(1)
     v_k0 = jnp.array([40.0, 10.0, -15.0])
-    y0 = model.initial_state(position_ned=(0.0, 0.0, -600.0), velocity_ned=v_k0, wind=wind)
+    y0 = model.initial_state(position_n=(0.0, 0.0, -600.0), velocity_o=v_k0, wind=wind)
     ts = jnp.linspace(0.0, 20.0, 41)
     tr = ja.simulate(model, y0, t1=20.0, ts=ts, wind=wind, rtol=1e-11, atol=1e-11, max_steps=100000)
     pos, vel = kinematic_reference(earth, sphere, wind, y0.position, v_k0, 20.0, ts)
     positions_n = jax.vmap(earth.position_n)(pos)
-    assert np.ptp(np.asarray(tr.wind_ned), axis=0).max() > 10.0  # the wind does vary
-    np.testing.assert_allclose(tr.position_ned, positions_n, atol=1e-5)
-    np.testing.assert_allclose(tr.velocity_ned, vel, atol=1e-6)
+    assert np.ptp(np.asarray(tr.wind_o), axis=0).max() > 10.0  # the wind does vary
+    np.testing.assert_allclose(tr.position_n, positions_n, atol=1e-5)
+    np.testing.assert_allclose(tr.velocity_o, vel, atol=1e-6)
 
 
 def test_round_earth_latitude_longitude_outputs():
@@ -241,5 +241,5 @@ def test_round_earth_latitude_longitude_outputs():
     # Flying east for ~800 m: longitude grows by about distance / ((N + h) cos φ).
     _, n = earth.radii(0.3)
     np.testing.assert_allclose(
-        tr.longitude[-1] + 0.2, tr.position_ned[-1, 1] / ((n + 1000.0) * np.cos(0.3)), rtol=1e-3
+        tr.longitude[-1] + 0.2, tr.position_n[-1, 1] / ((n + 1000.0) * np.cos(0.3)), rtol=1e-3
     )

@@ -43,7 +43,7 @@ def test_sequential_equals_reference_in_varying_wind(earth):
     seq = ja.SixDofSequential(AEROBATIC, earth=earth)
     ref = ja.SixDofReference(AEROBATIC, earth=earth)
     kw = dict(
-        position_ned=(0.0, 0.0, -800.0),
+        position_n=(0.0, 0.0, -800.0),
         airspeed=80.0,
         course=0.3,
         alpha=0.05,
@@ -57,9 +57,9 @@ def test_sequential_equals_reference_in_varying_wind(earth):
     b = ja.simulate(
         ref, ref.initial_state(**kw), t1=10.0, ts=ts, wind=wind, controls=MANOEUVRE, **TIGHT
     )
-    assert np.ptp(np.asarray(a.bank)) > 0.3 and np.ptp(np.asarray(a.wind_ned), axis=0).max() > 5
-    np.testing.assert_allclose(a.position_ned, b.position_ned, atol=2e-6)
-    np.testing.assert_allclose(a.velocity_ned, b.velocity_ned, atol=2e-6)
+    assert np.ptp(np.asarray(a.bank)) > 0.3 and np.ptp(np.asarray(a.wind_o), axis=0).max() > 5
+    np.testing.assert_allclose(a.position_n, b.position_n, atol=2e-6)
+    np.testing.assert_allclose(a.velocity_o, b.velocity_o, atol=2e-6)
     np.testing.assert_allclose(a.alpha, b.alpha, atol=1e-8)
     np.testing.assert_allclose(a.beta, b.beta, atol=1e-8)
     np.testing.assert_allclose(a.body_rates, b.body_rates, atol=1e-7)
@@ -73,7 +73,7 @@ def autopilot_loops():
     man = ja.controls.loop()
     t1 = float(man.times[-1])
     ts = jnp.linspace(0.0, t1, 401)
-    kw = dict(position_ned=(0.0, 0.0, -1000.0), airspeed=90.0, alpha=0.04, throttle=1.0)
+    kw = dict(position_n=(0.0, 0.0, -1000.0), airspeed=90.0, alpha=0.04, throttle=1.0)
     out = []
     for m in (seq, ref):
         ap = ja.controls.Autopilot(man, m)
@@ -90,10 +90,10 @@ def test_sequential_flies_the_loop_and_agrees_with_reference(autopilot_loops):
     a, b = autopilot_loops
     assert a.success and b.success
     assert np.degrees(np.max(a.inclination)) > 89.5
-    v = np.asarray(a.velocity_ned)
+    v = np.asarray(a.velocity_o)
     path = np.degrees(np.unwrap(np.arctan2(-v[:, 2], v[:, 0])))
     assert path[-1] > 330.0  # the loop closes (the autopilot lags the point mass slightly)
-    np.testing.assert_allclose(a.position_ned, b.position_ned, atol=1e-5)
+    np.testing.assert_allclose(a.position_n, b.position_n, atol=1e-5)
     np.testing.assert_allclose(a.airspeed, b.airspeed, atol=1e-7)
     # Still air: aerodynamic = kinematic.
     np.testing.assert_allclose(a.airspeed, np.linalg.norm(v, axis=1), rtol=1e-12)
@@ -103,9 +103,9 @@ def test_galilean_shift_six_dof():
     """Steady horizontal wind on a flat Earth: the still-air flight shifted by V_W t."""
     seq = ja.SixDofSequential(AEROBATIC)
     w = jnp.array([6.0, -9.0, 0.0])
-    wind = ja.wind.Constant(velocity_ned=w)
+    wind = ja.wind.Constant(velocity_n=w)
     ts = jnp.linspace(0.0, 10.0, 11)
-    kw = dict(position_ned=(0.0, 0.0, -800.0), airspeed=80.0, alpha=0.05)
+    kw = dict(position_n=(0.0, 0.0, -800.0), airspeed=80.0, alpha=0.05)
     still = ja.simulate(seq, seq.initial_state(**kw), t1=10.0, ts=ts, controls=MANOEUVRE, **TIGHT)
     windy = ja.simulate(
         seq,
@@ -116,7 +116,7 @@ def test_galilean_shift_six_dof():
         controls=MANOEUVRE,
         **TIGHT,
     )
-    np.testing.assert_allclose(windy.position_ned, still.position_ned + ts[:, None] * w, atol=1e-6)
+    np.testing.assert_allclose(windy.position_n, still.position_n + ts[:, None] * w, atol=1e-6)
     np.testing.assert_allclose(windy.alpha, still.alpha, atol=1e-10)
 
 
@@ -309,11 +309,11 @@ def test_nesc_dropped_sphere_from_rest(shared_dir, case):
     folder, make_earth = NESC[case]
     model = ja.SixDofReference(sphere, earth=make_earth())
     y0 = model.initial_state(
-        latitude=0.0, longitude=0.0, altitude=30000.0 * FT, velocity_ned=jnp.zeros(3)
+        latitude=0.0, longitude=0.0, altitude=30000.0 * FT, velocity_o=jnp.zeros(3)
     )
     tr = ja.simulate(model, y0, t1=30.0, ts=jnp.linspace(0.0, 30.0, 301), rtol=1e-12, atol=1e-12)
     alt = np.asarray(tr.altitude) / FT
-    vel = np.asarray(tr.velocity_ned) / FT
+    vel = np.asarray(tr.velocity_o) / FT
     best = None
     for path in sorted((shared_dir / "nesc" / folder).glob("*.csv")):
         with open(path) as f:
@@ -338,7 +338,7 @@ def test_substitute_attitude_tends_to_point_mass():
             alpha=[0.05, 0.12, 0.12, 0.06, 0.06], roll_rate=[0.0, 0.5, 0.0, -0.5, 0.0], throttle=0.8
         ),
     )
-    kw = dict(position_ned=(0.0, 0.0, -800.0), airspeed=80.0)
+    kw = dict(position_n=(0.0, 0.0, -800.0), airspeed=80.0)
     ts = jnp.linspace(0.0, 6.0, 7)
     pm = ja.PointMassQuaternion(AEROBATIC)
     ref = ja.simulate(pm, pm.initial_state(**kw), t1=6.0, ts=ts, controls=controls, **TIGHT)
@@ -354,7 +354,7 @@ def test_substitute_attitude_tends_to_point_mass():
             rtol=1e-9,
             atol=1e-9,
         )
-        errors.append(float(jnp.abs(tr.position_ned - ref.position_ned).max()))
+        errors.append(float(jnp.abs(tr.position_n - ref.position_n).max()))
     assert errors[1] < errors[0]
     np.testing.assert_allclose(errors[0] / errors[1], 4.0, rtol=0.3)
     sub2 = ja.PointMassSubstitute(AEROBATIC, order=2, natural_frequencies=40.0, damping_ratios=0.8)
@@ -367,7 +367,7 @@ def test_substitute_attitude_tends_to_point_mass():
         rtol=1e-9,
         atol=1e-9,
     )
-    assert float(jnp.abs(tr2.position_ned - ref.position_ned).max()) < errors[0]
+    assert float(jnp.abs(tr2.position_n - ref.position_n).max()) < errors[0]
 
 
 # --- transformations and bad input -------------------------------------------------------------
@@ -380,7 +380,7 @@ def test_vmap_over_aircraft_and_winds_and_grad_wrt_coefficients():
     differences with steps of 1e-5 agree to ~1e-6 relative.
     """
     seq = ja.SixDofSequential(AEROBATIC)
-    y0 = seq.initial_state(position_ned=(0.0, 0.0, -800.0), airspeed=80.0, alpha=0.05)
+    y0 = seq.initial_state(position_n=(0.0, 0.0, -800.0), airspeed=80.0, alpha=0.05)
     fixed = dict(stepsize_controller=diffrax.ConstantStepSize(), dt0=0.01, max_steps=600)
 
     def final_altitude(coeffs, wind_east=0.0):
@@ -390,7 +390,7 @@ def test_vmap_over_aircraft_and_winds_and_grad_wrt_coefficients():
 
         aero = eqx.tree_at(lambda a: (a.Cm_alpha, a.Cm_q, a.CL_alpha), aero, tuple(coeffs))
         model = ja.SixDofSequential(eqx.tree_at(lambda a: a.aero, AEROBATIC, aero))
-        wind = ja.wind.Constant(velocity_ned=jnp.stack([0.0, wind_east, 0.0]))
+        wind = ja.wind.Constant(velocity_n=jnp.stack([0.0, wind_east, 0.0]))
         tr = ja.simulate(model, y0, t1=5.0, wind=wind, controls=MANOEUVRE, **fixed)
         return tr.altitude[-1]
 
@@ -429,7 +429,7 @@ def test_saturation_table_range_flag_and_sideslip_singularity():
     f16 = ja.aircraft.f16()
     seq = ja.SixDofSequential(f16)
     y0 = seq.initial_state(
-        position_ned=(0.0, 0.0, -3000.0), airspeed=150.0, alpha=0.05, throttle=0.5
+        position_n=(0.0, 0.0, -3000.0), airspeed=150.0, alpha=0.05, throttle=0.5
     )
     hard = ja.controls.Constant(ja.SixDofInputs(elevator=-1.0, throttle=0.5))  # −57° commanded
     tr = ja.simulate(seq, y0, t1=3.0, ts=jnp.linspace(0.0, 3.0, 31), controls=hard, throw=False)
@@ -441,7 +441,7 @@ def test_saturation_table_range_flag_and_sideslip_singularity():
     # A tail slide: straight up at 40 m/s with the engine idle, V_A -> 0. The sequential
     # model stops with an event (not NaN) where the reference model flies on.
     aero_seq = ja.SixDofSequential(AEROBATIC)
-    up = dict(position_ned=(0.0, 0.0, -1000.0), airspeed=40.0, inclination=np.pi / 2)
+    up = dict(position_n=(0.0, 0.0, -1000.0), airspeed=40.0, inclination=np.pi / 2)
     idle = ja.controls.Constant(ja.SixDofInputs())
     ts = jnp.linspace(0.0, 8.0, 17)
     tr2 = ja.simulate(
@@ -458,7 +458,7 @@ def test_saturation_table_range_flag_and_sideslip_singularity():
     # Sideslip past max_sideslip: also an event.
     narrow = ja.SixDofSequential(AEROBATIC, max_sideslip=0.3)
     kick = ja.controls.Constant(ja.SixDofInputs(rudder=-0.5, throttle=0.5))
-    y_kick = narrow.initial_state(position_ned=(0.0, 0.0, -1000.0), airspeed=60.0, beta=0.2)
+    y_kick = narrow.initial_state(position_n=(0.0, 0.0, -1000.0), airspeed=60.0, beta=0.2)
     tr4 = ja.simulate(
         narrow, y_kick, t1=5.0, ts=jnp.linspace(0.0, 5.0, 11), controls=kick, throw=False
     )
@@ -473,7 +473,7 @@ def cuban_inputs():
     t1 = float(man.times[-1])
     ts = jnp.linspace(0.0, t1, 201)
     y0 = seq.initial_state(
-        position_ned=(0.0, 0.0, -1000.0), airspeed=90.0, alpha=0.04, throttle=1.0
+        position_n=(0.0, 0.0, -1000.0), airspeed=90.0, alpha=0.04, throttle=1.0
     )
     tr = ja.simulate(seq, y0, t1=t1, ts=ts, controls=ja.controls.Autopilot(man, seq), **TIGHT)
     return tr, ja.controls.Schedule(ts, tr.inputs)
@@ -494,7 +494,7 @@ def test_autopilot_flies_point_mass_manoeuvres(cuban_inputs):
     man = ja.controls.vertical_climb_with_roll()
     t1 = float(man.times[-1])
     y0 = seq.initial_state(
-        position_ned=(0.0, 0.0, -1000.0), airspeed=90.0, alpha=0.04, throttle=1.0
+        position_n=(0.0, 0.0, -1000.0), airspeed=90.0, alpha=0.04, throttle=1.0
     )
     ts = jnp.linspace(0.0, t1, 201)
     vr = ja.simulate(seq, y0, t1=t1, ts=ts, controls=ja.controls.Autopilot(man, seq), **TIGHT)
@@ -515,7 +515,7 @@ def test_sequential_equals_reference_aerobatic_manoeuvre_in_rough_air(cuban_inpu
     ref = ja.SixDofReference(AEROBATIC, earth=earth)
     t1 = float(schedule.times[-1])
     ts = jnp.linspace(0.0, t1, 41)
-    kw = dict(position_ned=(0.0, 0.0, -1000.0), airspeed=90.0, alpha=0.04, throttle=1.0, wind=wind)
+    kw = dict(position_n=(0.0, 0.0, -1000.0), airspeed=90.0, alpha=0.04, throttle=1.0, wind=wind)
     a = ja.simulate(
         seq, seq.initial_state(**kw), t1=t1, ts=ts, wind=wind, controls=schedule, **TIGHT
     )
@@ -524,7 +524,7 @@ def test_sequential_equals_reference_aerobatic_manoeuvre_in_rough_air(cuban_inpu
     )
     assert np.degrees(np.max(np.abs(np.asarray(a.inclination)))) > 60.0
     assert np.min(np.cos(np.asarray(a.bank))) < -0.9  # inverted on the way
-    np.testing.assert_allclose(a.position_ned, b.position_ned, atol=2e-5)
+    np.testing.assert_allclose(a.position_n, b.position_n, atol=2e-5)
     np.testing.assert_allclose(a.airspeed, b.airspeed, atol=2e-6)
     np.testing.assert_allclose(a.alpha, b.alpha, atol=1e-7)
 
@@ -538,7 +538,7 @@ def test_cg_offset_transfers_moments_like_the_book():
     ref_aero = ja.aircraft.f16(xcg=0.35)
     shifted = eqx.tree_at(lambda a: a.cg, ref_aero, jnp.array([-0.05 * ref_aero.chord, 0.0, 0.0]))
     state = dict(
-        position_ned=(0.0, 0.0, -3000.0),
+        position_n=(0.0, 0.0, -3000.0),
         airspeed=180.0,
         alpha=0.2,
         beta=0.1,
@@ -615,7 +615,7 @@ def test_f16_engine_thrust_tables_are_differentiable_leaves():
 
 def test_custom_adaptive_controller_with_jump_times_needs_no_dt0():
     seq = ja.SixDofSequential(AEROBATIC)
-    y0 = seq.initial_state(position_ned=(0.0, 0.0, -800.0), airspeed=80.0, alpha=0.05)
+    y0 = seq.initial_state(position_n=(0.0, 0.0, -800.0), airspeed=80.0, alpha=0.05)
     controller = diffrax.PIDController(rtol=1e-6, atol=1e-6, jump_ts=MANOEUVRE.times)
     tr = ja.simulate(seq, y0, t1=2.0, controls=MANOEUVRE, stepsize_controller=controller)
     assert tr.success

@@ -10,7 +10,7 @@ import pytest
 import jaxaero as ja
 
 MODEL = ja.PointMassQuaternion(ja.aircraft.aerobatic())
-Y0 = MODEL.initial_state(position_ned=(0.0, 0.0, -1000.0), airspeed=80.0)
+Y0 = MODEL.initial_state(position_n=(0.0, 0.0, -1000.0), airspeed=80.0)
 CONTROLS = ja.controls.Schedule(
     [0.0, 1.0, 4.0, 5.0], ja.PointMassInputs(alpha=[0.05, 0.15, 0.15, 0.05], throttle=0.8)
 )
@@ -38,7 +38,7 @@ def final_position(params, fixed_step=False, adjoint=None):
             adjoint=adjoint,
         )
     tr = ja.simulate(MODEL, Y0, t1=T1, ts=TS, wind=wind, controls=CONTROLS, **kw)
-    return tr.position_ned[-1]
+    return tr.position_n[-1]
 
 
 PARAMS = jnp.array([0.01, -0.02, 0.003, 3.0, -4.0, 2.0, 150.0])
@@ -80,15 +80,15 @@ def test_vmap_over_64_wind_fields_equals_loop(make, atol):
     params = batch_params(64)
     winds = jax.vmap(make)(params)  # a batched field: stacked parameters
     batched = jax.vmap(fly)(winds)
-    assert batched.position_ned.shape == (64, len(TS), 3)
+    assert batched.position_n.shape == (64, len(TS), 3)
     assert bool(jnp.all(batched.success))
     for i in range(0, 64, 9):
         single = fly(make(params[i]))
-        np.testing.assert_allclose(batched.position_ned[i], single.position_ned, rtol=0, atol=atol)
+        np.testing.assert_allclose(batched.position_n[i], single.position_n, rtol=0, atol=atol)
     # stack() builds the same batch from a list of fields.
     stacked = ja.wind.stack([make(p) for p in params[:4]])
     np.testing.assert_allclose(
-        jax.vmap(fly)(stacked).position_ned, batched.position_ned[:4], atol=atol
+        jax.vmap(fly)(stacked).position_n, batched.position_n[:4], atol=atol
     )
 
 
@@ -146,7 +146,7 @@ def test_second_call_does_not_recompile():
     run(jnp.asarray(2.0), Y0)
     n_first = len(traces)
     assert n_first > 0
-    y0b = MODEL.initial_state(position_ned=(10.0, 0.0, -900.0), airspeed=75.0)
+    y0b = MODEL.initial_state(position_n=(10.0, 0.0, -900.0), airspeed=75.0)
     out = run(jnp.asarray(3.0), y0b)  # new values, same structure: no new trace
     assert len(traces) == n_first
     assert out.success
@@ -190,8 +190,8 @@ def test_failed_element_of_a_batch_is_flagged_not_filled():
     np.testing.assert_array_equal(np.asarray(out.success), [True, True, False, True])
     assert not bool(jnp.all(out.result == diffrax.RESULTS.successful))
     # The failed element's samples after the failure are not finite numbers.
-    assert not np.all(np.isfinite(np.asarray(out.position_ned[2])))
-    assert np.all(np.isfinite(np.asarray(out.position_ned)[[0, 1, 3]]))
+    assert not np.all(np.isfinite(np.asarray(out.position_n[2])))
+    assert np.all(np.isfinite(np.asarray(out.position_n)[[0, 1, 3]]))
 
 
 # --- bad input ------------------------------------------------------------------------------
@@ -211,20 +211,20 @@ def test_bad_aircraft_parameters():
 def test_bad_initial_states():
     with pytest.raises(ValueError, match="V_A > 0"):
         MODEL.initial_state(
-            position_ned=(0, 0, -100.0),
-            velocity_ned=(5.0, 0.0, 0.0),
-            wind=ja.wind.Constant(velocity_ned=(5.0, 0.0, 0.0)),
+            position_n=(0, 0, -100.0),
+            velocity_o=(5.0, 0.0, 0.0),
+            wind=ja.wind.Constant(velocity_n=(5.0, 0.0, 0.0)),
         )
     with pytest.raises(ValueError, match="V_A > 0"):
-        MODEL.initial_state(position_ned=(0, 0, -100.0), airspeed=0.0)
+        MODEL.initial_state(position_n=(0, 0, -100.0), airspeed=0.0)
     with pytest.raises(ValueError, match="position"):
         MODEL.initial_state(airspeed=50.0)
     with pytest.raises(ValueError, match="velocity"):
         MODEL.initial_state(altitude=100.0)
     with pytest.raises(ValueError, match="not both"):
-        MODEL.initial_state(altitude=100.0, airspeed=50.0, velocity_ned=(50.0, 0, 0))
+        MODEL.initial_state(altitude=100.0, airspeed=50.0, velocity_o=(50.0, 0, 0))
     with pytest.raises(ValueError, match="shape"):
-        MODEL.initial_state(position_ned=(0.0, -100.0), airspeed=50.0)
+        MODEL.initial_state(position_n=(0.0, -100.0), airspeed=50.0)
 
 
 def test_non_unit_quaternion_and_bad_airspeed_are_runtime_errors():
@@ -252,7 +252,7 @@ def test_bad_simulate_arguments():
 
 
 def test_nan_wind_is_a_clear_error():
-    wind = ja.wind.Constant(velocity_ned=(jnp.nan, 0.0, 0.0))
+    wind = ja.wind.Constant(velocity_n=(jnp.nan, 0.0, 0.0))
     with pytest.raises(Exception, match="NaN"):
         ja.simulate(MODEL, Y0, t1=1.0, wind=wind)
 
@@ -274,7 +274,7 @@ def test_float32_flight_with_a_float64_schedule():
     """Under x64, a float32 state with a (float64) Schedule integrates in float32."""
     y32 = jax.tree.map(lambda x: jnp.asarray(x, jnp.float32), Y0)
     tr = ja.simulate(MODEL, y32, t1=T1, ts=TS, controls=CONTROLS)
-    assert tr.position_ned.dtype == jnp.float32 and tr.success
+    assert tr.position_n.dtype == jnp.float32 and tr.success
     ref = ja.simulate(MODEL, Y0, t1=T1, ts=TS, controls=CONTROLS)
     # float32 round-off over a 500 m flight: centimetres (measured ~1e-2 m).
-    np.testing.assert_allclose(tr.position_ned, ref.position_ned, atol=0.5)
+    np.testing.assert_allclose(tr.position_n, ref.position_n, atol=0.5)

@@ -225,7 +225,7 @@ def _families():
     ]
     for spectrum in ("von_karman", "dryden"):
         turb = W.FrozenTurbulence(
-            KEY, 1.5, 300.0, advection_ned=(10.0, -4.0, 0.5), spectrum=spectrum
+            KEY, 1.5, 300.0, advection_n=(10.0, -4.0, 0.5), spectrum=spectrum
         )
         points = [((0.0, 0.0, 0.0), 0.0), ((123.0, -456.0, -789.0), 12.5)]
         # highest wavenumber 1e3/300 = 3.3 rad/m; fd error ~ (k h)^2/6 ~ 2e-12 at h = 1e-6
@@ -464,7 +464,7 @@ def test_turbulence_variance_and_spectra(spectrum):
 def test_turbulence_is_divergence_free():
     for spectrum in ("von_karman", "dryden"):
         turb = W.FrozenTurbulence(
-            KEY, 3.0, 533.4, advection_ned=(20.0, 0.0, 0.0), spectrum=spectrum
+            KEY, 3.0, 533.4, advection_n=(20.0, 0.0, 0.0), spectrum=spectrum
         )
         pts = jax.random.uniform(jax.random.key(3), (100, 3), minval=-5000.0, maxval=5000.0)
         _, grads, _ = _at_points(turb, pts, jnp.full(len(pts), 7.0))
@@ -498,7 +498,7 @@ def test_turbulence_keys_and_vmap():
 
 def test_turbulence_advection():
     # frozen: the field at (r, t) equals the field at (r - U t, 0)
-    turb = W.FrozenTurbulence(KEY, 1.0, 300.0, advection_ned=(12.0, -3.0, 0.5))
+    turb = W.FrozenTurbulence(KEY, 1.0, 300.0, advection_n=(12.0, -3.0, 0.5))
     p, t = jnp.array([100.0, 50.0, -400.0]), 9.0
     np.testing.assert_allclose(
         _value(turb, p, t), _value(turb, p - jnp.array([12.0, -3.0, 0.5]) * t, 0.0), rtol=1e-12
@@ -705,7 +705,7 @@ def _param_cases():
         ("downburst_lambda", lambda lam: W.Downburst((30.0, -20.0), lambda_scale=lam), [0.1]),
         # sigma, L and the advection enter at call time: swap them into a built realisation
         ("turbulence", lambda s, l, u: eqx.tree_at(
-            lambda f: (f.sigma, f.length_scale, f.advection_ned), turb, (s, l, u)),
+            lambda f: (f.sigma, f.length_scale, f.advection_n), turb, (s, l, u)),
          [2.0, 300.0, [5.0, 1.0, 0.0]]),
         ("gridded", lambda v: W.Gridded(v, x=x, y=y, z=z), [values]),
     ]  # fmt: skip
@@ -750,7 +750,7 @@ def test_float32():
         W.TravellingGust(np.array([1, 2, 3], f32), np.array([1, 0, 0], f32), f32(300.0)),
         W.Downburst(np.array([0, 0], f32), f32(20.0), radius=f32(1000), z_star=f32(200),
                     epsilon=f32(30)),
-        W.FrozenTurbulence(KEY, f32(2.0), f32(300.0), advection_ned=np.zeros(3, f32)),
+        W.FrozenTurbulence(KEY, f32(2.0), f32(300.0), advection_n=np.zeros(3, f32)),
         W.Gridded(values.astype(f32), x=x.astype(f32), y=y.astype(f32), z=z.astype(f32)),
     ]  # fmt: skip
     for field in fields:  # dtypes without compiling
@@ -799,7 +799,7 @@ def _small_grid(**kwargs):
         (lambda: W.FrozenTurbulence(KEY, 1.0, 100.0, kappa_range=(10.0, 1.0)), "kappa_range"),
         (lambda: W.FrozenTurbulence(KEY, 1.0, 100.0, num_modes=0), "num_modes"),
         (lambda: W.FrozenTurbulence(0, 1.0, 100.0), "key"),
-        (lambda: W.FrozenTurbulence(KEY, 1.0, 100.0, advection_ned=(1.0, 2.0)), "advection_ned"),
+        (lambda: W.FrozenTurbulence(KEY, 1.0, 100.0, advection_n=(1.0, 2.0)), "advection_n"),
         (lambda: _small_grid(z=[0.0, 2.0, 1.0]), "z"),
         (lambda: _small_grid(values=np.zeros((3, 2, 2, 2))), "values"),
         (lambda: _small_grid(values=np.zeros((2, 3, 2, 3))), "values"),

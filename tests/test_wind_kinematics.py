@@ -35,7 +35,7 @@ def test_round_earth_derivative_is_the_rate_of_local_components():
     taken by jax.jvp through the earth's geometry (independent of that term)."""
     earth = ja.WGS84(origin_latitude=0.9, origin_longitude=0.2)
     wind = field()
-    position = earth.position_from_ned(jnp.array([2000.0, -1500.0, -800.0]))
+    position = earth.position_from_n(jnp.array([2000.0, -1500.0, -800.0]))
     v_o = jnp.array([70.0, 45.0, -8.0])
     t0 = 1.7
 

@@ -5,7 +5,7 @@ import jax
 import jaxaero as ja
 
 
-def rough_air(key: int = 0, num_modes: int = 32, advection_ned=(0.0, 0.0, 0.0)):
+def rough_air(key: int = 0, num_modes: int = 32, advection_n=(0.0, 0.0, 0.0)):
     """Shear in all three components + a downburst + a travelling gust + frozen turbulence."""
     return (
         ja.wind.LinearShear(wind_at_reference=(3.0, -4.0, 0.5), gradient=(0.01, 0.02, -0.002))
@@ -16,6 +16,6 @@ def rough_air(key: int = 0, num_modes: int = 32, advection_ned=(0.0, 0.0, 0.0)):
         )
         + ja.wind.FrozenTurbulence(
             jax.random.PRNGKey(key), sigma=2.0, length_scale=300.0, num_modes=num_modes,
-            kappa_range=(0.05, 20.0), advection_ned=advection_ned,
+            kappa_range=(0.05, 20.0), advection_n=advection_n,
         )
     )  # fmt: skip

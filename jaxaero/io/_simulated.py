@@ -32,8 +32,8 @@ def trajectory_signals(trajectory, *, signals=None) -> dict[str, np.ndarray]:
         throttle=tr.throttle,
     )
     for j, axis in enumerate(("north", "east", "down")):
-        available[axis] = tr.position_ned[:, j]
-        available["v_" + axis] = tr.velocity_ned[:, j]
+        available[axis] = tr.position_n[:, j]
+        available["v_" + axis] = tr.velocity_o[:, j]
     if tr.body_rates is not None:
         available.update(p=tr.body_rates[:, 0], q=tr.body_rates[:, 1], r=tr.body_rates[:, 2])
     if tr.euler is not None:

@@ -15,6 +15,7 @@ import numpy as np
 
 from .._checks import concrete
 from .._custom_types import Array, Mat3, Scalar, Vec3
+from .._deprecation import deprecated
 from .._frames import (
     cross3,
     dcm_b_abar,
@@ -44,11 +45,11 @@ the Earth (``ω^EB_B``, default: gyro data corrected for the Earth's rotation, N
 cases), to the local NED frame (``ω^OB_B``) or to inertial space (``ω^IB_B``, raw gyros)."""
 
 INITIAL_KEYWORDS = (
-    "position_ned",
+    "position_n",
     "latitude",
     "longitude",
     "altitude",
-    "velocity_ned",
+    "velocity_o",
     "airspeed",
     "course",
     "inclination",
@@ -65,6 +66,10 @@ INITIAL_KEYWORDS = (
 )
 """Every keyword of ``AbstractModel.initial_state``; each model honours a subset."""
 
+RENAMED_KEYWORDS = {"position_ned": "position_n", "velocity_ned": "velocity_o"}
+"""Old ``initial_state`` keyword -> new (frame suffixes: ``_n`` navigation, ``_o`` local NED);
+the old names work for one release with a ``DeprecationWarning``."""
+
 POSITION_VELOCITY_KEYWORDS = INITIAL_KEYWORDS[:9] + ("wind", "t0")
 """The keywords every model honours: position, velocity and aerodynamic angles, wind, time."""
 
@@ -74,7 +79,7 @@ class InitialCondition(NamedTuple):
 
     ``position``: the earth's position state; ``airspeed`` ``V_A`` (m/s); ``q_o_abar``
     (``q_OĀ``); ``alpha``, ``beta`` (rad); ``velocity_o``: kinematic velocity ``V_K``, local
-    NED (m/s; exactly the given ``velocity_ned`` when one was given); ``omega_ib_b``:
+    NED (m/s; exactly the given ``velocity_o`` when one was given); ``omega_ib_b``:
     ``ω^IB_B`` (rad/s); ``throttle`` (or None); ``roll_rate`` (rad/s).
     """
 
@@ -93,12 +98,13 @@ class InitialCondition(NamedTuple):
 class Outputs(eqx.Module):
     """Derived quantities of a flight model at one time (the fields of ``Trajectory``).
 
-    Positions and velocities: ``position_ned`` (navigation frame, m), ``velocity_ned``
+    Frame suffixes: ``_n`` navigation frame N, ``_o`` local NED frame O, ``_b`` body axes.
+    Positions and velocities: ``position_n`` (navigation frame, m), ``velocity_o``
     (kinematic, local NED, m/s), ``altitude`` (m), ``latitude``, ``longitude`` (rad).
     Air-relative: ``airspeed`` (m/s), ``alpha``, ``beta``, the aerodynamic ``course``,
     ``inclination``, ``bank`` (rad), ``mach``. ``load_factor``: aerodynamic plus thrust
     force along −z_Ā over m g₀. ``specific_force_b``: that force over the mass in body axes
-    (m/s²), what ideal accelerometers at the c.g. read. ``wind_ned``: the wind in local NED
+    (m/s²), what ideal accelerometers at the c.g. read. ``wind_o``: the wind in local NED
     (m/s). ``throttle``; ``inputs`` (as applied, after saturation). 6-DoF models add
     ``body_rates`` (``ω^IB_B``, rad/s), ``euler`` (yaw, pitch, roll of the body, rad),
     ``aero_rates_b`` (``(p, q, r)_A`` the damping derivatives see, rad/s: the body's
@@ -108,8 +114,8 @@ class Outputs(eqx.Module):
     a model does not give are ``None``.
     """
 
-    position_ned: Array
-    velocity_ned: Array
+    position_n: Array
+    velocity_o: Array
     altitude: Array
     latitude: Array
     longitude: Array
@@ -119,7 +125,7 @@ class Outputs(eqx.Module):
     course: Array
     inclination: Array
     bank: Array
-    wind_ned: Array
+    wind_o: Array
     throttle: Array
     mach: Array
     load_factor: Array
@@ -131,6 +137,18 @@ class Outputs(eqx.Module):
     aero_rates_b: Array | None = None
     aero_in_range: Array | None = None
     position_ecef: Array | None = None
+
+    position_ned = property(lambda self: _renamed(self, "position_ned", "position_n"))
+    velocity_ned = property(lambda self: _renamed(self, "velocity_ned", "velocity_o"))
+    wind_ned = property(lambda self: _renamed(self, "wind_ned", "wind_o"))
+
+
+def _renamed(obj, old: str, new: str):
+    deprecated(
+        f"{type(obj).__name__}.{old} is now .{new} (frame suffixes: _n navigation, _o local "
+        f"NED, _b body); {old} goes in the next release."
+    )
+    return getattr(obj, new)
 
 
 class AbstractModel(eqx.Module):
@@ -201,11 +219,11 @@ class AbstractModel(eqx.Module):
     def initial_state(
         self,
         *,
-        position_ned=None,
+        position_n=None,
         latitude=None,
         longitude=None,
         altitude=None,
-        velocity_ned=None,
+        velocity_o=None,
         airspeed=None,
         course=None,
         inclination=None,
@@ -219,57 +237,55 @@ class AbstractModel(eqx.Module):
         roll_rate=None,
         wind=None,
         t0=0.0,
+        **renamed,
     ):
         """The model's state at an initial point.
 
         **Arguments** (keyword-only; a model rejects those it cannot honour, see
         ``initial_keywords``):
 
-        - position: ``position_ned`` (navigation frame, m), or ``altitude`` (m) with
+        - position: ``position_n`` (navigation frame, m), or ``altitude`` (m) with
           optional ``latitude``, ``longitude`` (rad; default: the navigation origin's);
         - velocity: ``airspeed`` ``V_A`` (m/s) with the aerodynamic ``course``,
-          ``inclination``, ``bank`` (rad, default 0), or a kinematic ``velocity_ned``
+          ``inclination``, ``bank`` (rad, default 0), or a kinematic ``velocity_o``
           (local NED, m/s; the air-relative velocity follows with ``wind`` at ``t0``);
         - 6-DoF attitude: ``alpha``, ``beta`` (rad, default 0) relative to the
           aerodynamic trajectory; or the body's ``euler = (yaw, pitch, roll)`` (rad), from
-          which (with ``airspeed`` and ``alpha``, ``beta``, or with ``velocity_ned``) the
+          which (with ``airspeed`` and ``alpha``, ``beta``, or with ``velocity_o``) the
           aerodynamic angles follow;
         - ``body_rates`` (rad/s, body axes, default 0) relative to ``rates``: ``"earth"``
           (default, ``ω^EB_B``), ``"ned"`` (``ω^OB_B``) or ``"inertial"`` (``ω^IB_B``);
         - ``throttle`` (0 … 1; an engine with a state starts in equilibrium at it);
         - ``roll_rate`` (``PointMassSubstitute``: the initial roll rate, rad/s);
         - ``wind`` (a field, default calm) and ``t0`` (s), for the air-relative velocity.
+
+        ``position_ned`` and ``velocity_ned`` are the old names of ``position_n`` and
+        ``velocity_o`` (deprecated).
         """
-        given = dict(
-            position_ned=position_ned,
-            latitude=latitude,
-            longitude=longitude,
-            altitude=altitude,
-            velocity_ned=velocity_ned,
-            airspeed=airspeed,
-            course=course,
-            inclination=inclination,
-            bank=bank,
-            alpha=alpha,
-            beta=beta,
-            euler=euler,
-            body_rates=body_rates,
-            throttle=throttle,
-            roll_rate=roll_rate,
-            wind=wind,
-        )
-        if rates != "earth":
-            given["rates"] = rates
+        given = {k: v for k, v in locals().items() if k in INITIAL_KEYWORDS}
         name = type(self).__name__
-        refused = [k for k, v in given.items() if v is not None and k not in self.initial_keywords]
-        given.pop("rates", None)
+        for old, value in renamed.items():
+            if old not in RENAMED_KEYWORDS:
+                raise TypeError(f"{name}.initial_state() got an unexpected keyword {old!r}.")
+            new = RENAMED_KEYWORDS[old]
+            deprecated(
+                f"initial_state({old}=...) is now initial_state({new}=...); {old} goes in the "
+                "next release."
+            )
+            if given[new] is not None:
+                raise ValueError(f"initial_state: give {new} or its old name {old}, not both.")
+            given[new] = value
+        refused = [
+            k
+            for k, v in given.items()
+            if v is not None and k not in self.initial_keywords and (k, v) != ("rates", "earth")
+        ]
         if refused:
             raise ValueError(
                 f"{name}.initial_state does not take {', '.join(refused)}; it takes "
                 f"{', '.join(self.initial_keywords)}."
             )
-        condition = initial_condition(self, **given, rates=rates, t0=t0)
-        return self.state_from(condition)
+        return self.state_from(initial_condition(self, given))
 
 
 class FlightContext(NamedTuple):
@@ -406,37 +422,21 @@ def _vector(value, name: str, unit: str, dtype) -> Array:
     return value
 
 
-def initial_condition(
-    model: AbstractModel,
-    *,
-    position_ned=None,
-    latitude=None,
-    longitude=None,
-    altitude=None,
-    velocity_ned=None,
-    airspeed=None,
-    course=None,
-    inclination=None,
-    bank=None,
-    alpha=None,
-    beta=None,
-    euler=None,
-    body_rates=None,
-    rates="earth",
-    throttle=None,
-    roll_rate=None,
-    wind=None,
-    t0=0.0,
-) -> InitialCondition:
-    """Resolve ``initial_state``'s keywords to one ``InitialCondition`` (see there)."""
+def initial_condition(model: AbstractModel, given: dict) -> InitialCondition:
+    """Resolve ``initial_state``'s keywords (``given``: name -> value for every name of
+    ``INITIAL_KEYWORDS``) to one ``InitialCondition`` (see there)."""
+    (
+        position_n, latitude, longitude, altitude, velocity_o, airspeed, course, inclination,
+        bank, alpha, beta, euler, body_rates, rates, throttle, roll_rate, wind, t0,
+    ) = (given[k] for k in INITIAL_KEYWORDS)  # fmt: skip
     earth = model.earth
     # Position.
-    if position_ned is not None:
+    if position_n is not None:
         if latitude is not None or longitude is not None or altitude is not None:
             raise ValueError(
-                "initial_state: give either position_ned or latitude/longitude/altitude, not both."
+                "initial_state: give either position_n or latitude/longitude/altitude, not both."
             )
-        position = earth.position_from_ned(_vector(position_ned, "position_ned", "m", float))
+        position = earth.position_from_n(_vector(position_n, "position_n", "m", float))
     elif altitude is not None:
         lat0 = getattr(earth, "origin_latitude", 0.0)
         lon0 = getattr(earth, "origin_longitude", 0.0)
@@ -447,7 +447,7 @@ def initial_condition(
         )
     else:
         raise ValueError(
-            "initial_state needs a position: position_ned=(north, east, down) in m, or "
+            "initial_state needs a position: position_n=(north, east, down) in m, or "
             "altitude=... (m) with optional latitude/longitude (rad)."
         )
     dtype = position.dtype
@@ -464,14 +464,14 @@ def initial_condition(
             f"initial_state: rates must be one of {', '.join(map(repr, RATE_FRAMES))}; got "
             f"{rates!r}."
         )
-    if velocity_ned is not None and airspeed is not None:
+    if velocity_o is not None and airspeed is not None:
         raise ValueError(
-            "initial_state: give either a kinematic velocity_ned or an airspeed with "
+            "initial_state: give either a kinematic velocity_o or an airspeed with "
             "aerodynamic angles (course, inclination, bank), not both."
         )
-    if velocity_ned is None and airspeed is None:
+    if velocity_o is None and airspeed is None:
         raise ValueError(
-            "initial_state needs a velocity: velocity_ned=(vn, ve, vd) in m/s (kinematic), or "
+            "initial_state needs a velocity: velocity_o=(vn, ve, vd) in m/s (kinematic), or "
             "airspeed=... (m/s) with course/inclination/bank (rad)."
         )
     aero_angles = [
@@ -490,13 +490,13 @@ def initial_condition(
             scalar(e) for e in _vector(euler, "euler", "yaw, pitch, roll in rad", dtype)
         )
         q_o_b = quat_from_euler(yaw, pitch, roll)
-        if velocity_ned is not None:
+        if velocity_o is not None:
             if alpha is not None or beta is not None:
                 raise ValueError(
-                    "initial_state: with euler and velocity_ned, alpha and beta follow from them; "
-                    "drop alpha/beta, or give airspeed instead of velocity_ned."
+                    "initial_state: with euler and velocity_o, alpha and beta follow from them; "
+                    "drop alpha/beta, or give airspeed instead of velocity_o."
                 )
-            v_k_o = _vector(velocity_ned, "velocity_ned", "m/s", dtype)
+            v_k_o = _vector(velocity_o, "velocity_o", "m/s", dtype)
             v_a_b = rmatvec3(dcm_from_quat_normalized(q_o_b), v_k_o - v_w_o)
             speed = norm3(v_a_b)
             alpha = jnp.arctan2(v_a_b[2], v_a_b[0])
@@ -505,23 +505,23 @@ def initial_condition(
             speed, alpha, beta = scalar(airspeed), scalar(alpha), scalar(beta)
         q_o_abar = quat_mul(quat_mul(q_o_b, quat_y(-alpha)), quat_z(beta))
         angles = tuple(euler_from_quat(q_o_abar))
-        if velocity_ned is None:
+        if velocity_o is None:
             v_k_o = dcm_from_quat_normalized(q_o_abar)[:, 0] * speed + v_w_o
     else:
         alpha, beta = scalar(alpha), scalar(beta)
-        if velocity_ned is not None:
+        if velocity_o is not None:
             if aero_angles:
                 raise ValueError(
-                    f"initial_state: velocity_ned fixes the flight path; drop "
-                    f"{', '.join(aero_angles)} (or give airspeed instead of velocity_ned)."
+                    f"initial_state: velocity_o fixes the flight path; drop "
+                    f"{', '.join(aero_angles)} (or give airspeed instead of velocity_o)."
                 )
-            v_k_o = _vector(velocity_ned, "velocity_ned", "m/s", dtype)
+            v_k_o = _vector(velocity_o, "velocity_o", "m/s", dtype)
             speed, course, inclination = velocity_angles(v_k_o - v_w_o)
         else:
             speed, course, inclination = scalar(airspeed), scalar(course), scalar(inclination)
         angles = (course, inclination, scalar(bank))
         q_o_abar = quat_from_aero_angles(*angles)
-        if velocity_ned is None:
+        if velocity_o is None:
             v_k_o = dcm_from_quat_normalized(q_o_abar)[:, 0] * speed + v_w_o
     value = concrete(speed)
     if not model.starts_at_rest and value is not None and not np.all(value > 0):

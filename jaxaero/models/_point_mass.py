@@ -132,8 +132,8 @@ class _PointMassCommon(AbstractModel):
         latitude, longitude, altitude = self.earth.geodetic(state.position)
         mass = self.aircraft.mass
         return Outputs(
-            position_ned=tr.position_n,
-            velocity_ned=tr.velocity_o,
+            position_n=tr.position_n,
+            velocity_o=tr.velocity_o,
             altitude=altitude,
             latitude=latitude,
             longitude=longitude,
@@ -143,7 +143,7 @@ class _PointMassCommon(AbstractModel):
             course=angles[0],
             inclination=angles[1],
             bank=angles[2],
-            wind_ned=tr.wind.wind_o,
+            wind_o=tr.wind.wind_o,
             throttle=inputs.throttle,
             mach=tr.mach,
             load_factor=-tr.force_abar[2] / (mass * G0),

@@ -406,8 +406,8 @@ def _six_dof_outputs(
     angles = euler_from_quat(q_o_abar)
     mass = model.aircraft.mass
     return Outputs(
-        position_ned=tr.position_n,
-        velocity_ned=tr.velocity_o,
+        position_n=tr.position_n,
+        velocity_o=tr.velocity_o,
         altitude=altitude,
         latitude=latitude,
         longitude=longitude,
@@ -417,7 +417,7 @@ def _six_dof_outputs(
         course=angles[0],
         inclination=angles[1],
         bank=angles[2],
-        wind_ned=tr.wind.wind_o,
+        wind_o=tr.wind.wind_o,
         throttle=inputs.throttle,
         mach=tr.mach,
         load_factor=-force_b[2] / (mass * G0),

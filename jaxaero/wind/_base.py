@@ -22,7 +22,8 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 
-from .._custom_types import Mat3, Scalar, Vec3, VecLike
+from .._custom_types import Array, Mat3, Scalar, Vec3, VecLike
+from .._deprecation import deprecated
 from .._frames import matvec3
 
 
@@ -135,23 +136,43 @@ class Constant(AbstractWindField):
 
     **Arguments:**
 
-    - ``velocity_ned``: the velocity of the air relative to the Earth (where
+    - ``velocity_n``: the velocity of the air relative to the Earth (where
       the air goes), NED components in the navigation frame, m/s, shape (3,).
-      A wind *from* the west is ``(0, +U, 0)``.
+      A wind *from* the west is ``(0, +U, 0)``. (``velocity_ned`` is its old,
+      deprecated name.)
     """
 
-    velocity_ned: VecLike = eqx.field(converter=jnp.asarray)
+    velocity_n: Array
+
+    def __init__(self, velocity_n: VecLike | None = None, *, velocity_ned: VecLike | None = None):
+        if velocity_ned is not None:
+            deprecated(
+                "wind.Constant(velocity_ned=...) is now wind.Constant(velocity_n=...) (frame "
+                "suffix _n: navigation frame); the old name goes in the next release."
+            )
+            if velocity_n is not None:
+                raise ValueError("wind.Constant: give velocity_n or velocity_ned, not both.")
+            velocity_n = velocity_ned
+        if velocity_n is None:
+            raise ValueError("wind.Constant needs velocity_n=(north, east, down) in m/s.")
+        self.velocity_n = jnp.asarray(velocity_n)
 
     def __check_init__(self):
-        if jnp.shape(self.velocity_ned)[-1:] != (3,):
+        if jnp.shape(self.velocity_n)[-1:] != (3,):
             raise ValueError(
-                "Constant(velocity_ned=...) needs 3 components (north, east, down) in m/s; "
-                f"got shape {jnp.shape(self.velocity_ned)}."
+                "wind.Constant(velocity_n=...) needs 3 components (north, east, down) in m/s; "
+                f"got shape {jnp.shape(self.velocity_n)}."
             )
 
+    @property
+    def velocity_ned(self) -> Array:
+        """Deprecated name of ``velocity_n``."""
+        deprecated("wind.Constant.velocity_ned is now .velocity_n.")
+        return self.velocity_n
+
     def __call__(self, position_n: Vec3, t: Scalar) -> Vec3:
-        return jnp.broadcast_to(self.velocity_ned, jnp.shape(position_n)).astype(
-            jnp.result_type(self.velocity_ned, position_n)
+        return jnp.broadcast_to(self.velocity_n, jnp.shape(position_n)).astype(
+            jnp.result_type(self.velocity_n, position_n)
         )
 
 

@@ -22,6 +22,7 @@ import jax.numpy as jnp
 
 from .._custom_types import Array, Mat3, Scalar, Vec3
 from .._frames import cross3, matvec3, rmatvec3
+from ..earth import FlatEarth
 from ._base import AbstractWindField, half_curl
 
 
@@ -99,9 +100,9 @@ def path_kinematics(
 
 def kinematics(
     field: AbstractWindField,
-    position_ned: Vec3,
+    position_n: Vec3,
     t: Scalar,
-    velocity_ned: Vec3,
+    velocity_o: Vec3,
     *,
     earth=None,
     gradient: bool = True,
@@ -111,9 +112,9 @@ def kinematics(
     **Arguments:**
 
     - ``field``: a wind field.
-    - ``position_ned``: navigation-frame NED position, m, shape (3,).
+    - ``position_n``: navigation-frame NED position, m, shape (3,).
     - ``t``: time, s.
-    - ``velocity_ned``: kinematic (Earth-relative) velocity in local NED, m/s.
+    - ``velocity_o``: kinematic (Earth-relative) velocity in local NED, m/s.
     - ``earth``: ``FlatEarth()`` (default) or ``WGS84(...)``; on a round Earth
       the local frame ``O`` at the point differs from ``N`` and the transport
       rate enters the derivative.
@@ -122,25 +123,23 @@ def kinematics(
 
     **Returns:** a ``WindKinematics``.
     """
-    from ..earth import FlatEarth
-
     earth = FlatEarth() if earth is None else earth
-    position_ned = jnp.asarray(position_ned)
-    velocity_ned = jnp.asarray(velocity_ned, position_ned.dtype)
-    if jnp.shape(position_ned) != (3,) or jnp.shape(velocity_ned) != (3,):
+    position_n = jnp.asarray(position_n)
+    velocity_o = jnp.asarray(velocity_o, position_n.dtype)
+    if jnp.shape(position_n) != (3,) or jnp.shape(velocity_o) != (3,):
         raise ValueError(
-            "wind.kinematics works on one point: position_ned and velocity_ned must have shape "
-            f"(3,); got {jnp.shape(position_ned)} and {jnp.shape(velocity_ned)}. Use jax.vmap "
+            "wind.kinematics works on one point: position_n and velocity_o must have shape "
+            f"(3,); got {jnp.shape(position_n)} and {jnp.shape(velocity_o)}. Use jax.vmap "
             "for many points."
         )
-    position = earth.position_from_ned(position_ned)
+    position = earth.position_from_n(position_n)
     return path_kinematics(
         field,
-        position_ned,
+        position_n,
         t,
-        velocity_ned,
+        velocity_o,
         earth.dcm_o_n(position),
-        earth.transport_rate_o(position, velocity_ned),
+        earth.transport_rate_o(position, velocity_o),
         derivatives="gradient" if gradient else "rate",
     )
 

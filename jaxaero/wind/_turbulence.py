@@ -22,6 +22,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from .._custom_types import Array, Mat3, Scalar, Vec3
+from .._deprecation import deprecated
 from .._frames import cross3, dot3, matvec3, sincos
 from ._base import AbstractWindField
 from ._shear import _concrete, _require_positive, _require_shape
@@ -186,7 +187,7 @@ class FrozenTurbulence(AbstractWindField):
     ``amplitude`` = $\alpha_n$, ``wave_direction`` = $\hat k_n$ and
     ``velocity_direction`` = $\hat e_n$ as (3, N) arrays, one column per mode,
     ``phase``); ``sigma``,
-    ``length_scale`` and ``advection_ned`` enter at call time, so they can be
+    ``length_scale`` and ``advection_n`` enter at call time, so they can be
     differentiated, swept and batched without redrawing the realisation.
     Construction is traceable: ``eqx.filter_vmap(lambda k: FrozenTurbulence(k,
     sigma=1.0, length_scale=533.4))(jax.random.split(key, 64))`` builds 64
@@ -198,10 +199,10 @@ class FrozenTurbulence(AbstractWindField):
     - ``sigma``: $\sigma$ > 0, m/s, rms turbulence velocity per component (of the
       full, untruncated spectrum; see band limits).
     - ``length_scale``: $L$ > 0, m, the longitudinal integral scale $L_u$.
-    - ``advection_ned``: $U$, m/s, NED, shape (3,): the velocity the frozen
+    - ``advection_n``: $U$, m/s, navigation-frame NED, shape (3,): the velocity the frozen
       pattern moves with (normally the mean wind). It is *not* added to the
       output: add a ``Constant`` (or shear) field for the mean wind itself.
-      Default zero (a stationary pattern).
+      Default zero (a stationary pattern). (``advection_ned``: its old, deprecated name.)
     - ``spectrum``: ``"von_karman"`` (default) or ``"dryden"`` (static).
     - ``num_modes``: $N$, number of Fourier modes (static, default 128).
     - ``kappa_range``: $(\kappa_{\min}, \kappa_{\max})$, the nondimensional
@@ -212,7 +213,7 @@ class FrozenTurbulence(AbstractWindField):
 
     sigma: Array
     length_scale: Array
-    advection_ned: Array
+    advection_n: Array
     kappa: Array
     amplitude: Array
     wave_direction: Array
@@ -227,11 +228,18 @@ class FrozenTurbulence(AbstractWindField):
         sigma,
         length_scale,
         *,
-        advection_ned=(0.0, 0.0, 0.0),
+        advection_n=(0.0, 0.0, 0.0),
         spectrum: str = "von_karman",
         num_modes: int = 128,
         kappa_range: tuple[float, float] = (1e-2, 1e3),
+        advection_ned=None,
     ):
+        if advection_ned is not None:
+            deprecated(
+                "FrozenTurbulence(advection_ned=...) is now advection_n=... (frame suffix _n: "
+                "navigation frame); the old name goes in the next release."
+            )
+            advection_n = advection_ned
         if spectrum not in SPECTRA:
             raise ValueError(
                 f"FrozenTurbulence(spectrum=...) must be one of {SPECTRA}; got {spectrum!r}."
@@ -253,10 +261,10 @@ class FrozenTurbulence(AbstractWindField):
             )
         self.sigma = jnp.asarray(sigma)
         self.length_scale = jnp.asarray(length_scale)
-        self.advection_ned = jnp.asarray(advection_ned)
+        self.advection_n = jnp.asarray(advection_n)
         _require_shape(self.sigma, (), "FrozenTurbulence(sigma=...)")
         _require_shape(self.length_scale, (), "FrozenTurbulence(length_scale=...)")
-        _require_shape(self.advection_ned, (3,), "FrozenTurbulence(advection_ned=...)")
+        _require_shape(self.advection_n, (3,), "FrozenTurbulence(advection_n=...)")
         _require_positive(self.sigma, "FrozenTurbulence(sigma=...) (m/s)")
         _require_positive(self.length_scale, "FrozenTurbulence(length_scale=...) (m)")
         self.spectrum = spectrum
@@ -286,8 +294,14 @@ class FrozenTurbulence(AbstractWindField):
             wave_vector=self.wave_direction * wavenumber,
             mode_velocity=self.velocity_direction * (self.sigma * self.amplitude),
             phase=self.phase,
-            advection_ned=self.advection_ned,
+            advection_n=self.advection_n,
         )
+
+    @property
+    def advection_ned(self) -> Array:
+        """Deprecated name of ``advection_n``."""
+        deprecated("advection_ned is now advection_n.")
+        return self.advection_n
 
     def resolved_variance_fraction(self) -> Array:
         r"""$\tfrac16\sum_n\alpha_n^2$: this realisation's share of $\tfrac32\sigma^2$."""
@@ -323,13 +337,19 @@ class FourierModes(AbstractWindField):
     - ``wave_vector``: $\mathbf k_n$, rad/m, shape (3, N).
     - ``mode_velocity``: $\mathbf a_n$, m/s, shape (3, N).
     - ``phase``: $\phi_n$, rad, shape (N,).
-    - ``advection_ned``: $U$, m/s, shape (3,).
+    - ``advection_n``: $U$, m/s, shape (3,).
     """
 
     wave_vector: Array
     mode_velocity: Array
     phase: Array
-    advection_ned: Array
+    advection_n: Array
+
+    @property
+    def advection_ned(self) -> Array:
+        """Deprecated name of ``advection_n``."""
+        deprecated("advection_ned is now advection_n.")
+        return self.advection_n
 
     def _phases(self, position_n: Vec3, t: Scalar):
         r"""$\sin\theta_n$, $\cos\theta_n$ for all modes. The vectors are stored (3, N), modes
@@ -337,7 +357,7 @@ class FourierModes(AbstractWindField):
         operation then runs along the contiguous mode axis of each lane (a (3, N) @ (3,)
         contraction per lane is a batched small matrix product, about twice as slow on CPU).
         """
-        moved = position_n - self.advection_ned * t
+        moved = position_n - self.advection_n * t
         # dot3 and cross3 index the first axis, so they act column by column on (3, N).
         return sincos(dot3(self.wave_vector, moved) + self.phase)
 
@@ -353,7 +373,7 @@ class FourierModes(AbstractWindField):
         gradient = -jnp.sum(
             (self.mode_velocity * sin)[:, None, :] * self.wave_vector[None, :, :], axis=-1
         )
-        return wind, gradient, -matvec3(gradient, self.advection_ned)
+        return wind, gradient, -matvec3(gradient, self.advection_n)
 
     def rate_and_rotation(self, position_n: Vec3, t: Scalar, velocity_n: Vec3) -> tuple[Vec3, Vec3]:
         r"""Closed form without the gradient matrix:
@@ -366,6 +386,6 @@ class FourierModes(AbstractWindField):
         """
         sin, _ = self._phases(position_n, t)
         k, a = self.wave_vector, self.mode_velocity
-        v = velocity_n - self.advection_ned
+        v = velocity_n - self.advection_n
         rate = -jnp.sum(a * (sin * dot3(k, v)), axis=-1)
         return rate, -0.5 * jnp.sum(cross3(k, a) * sin, axis=-1)
