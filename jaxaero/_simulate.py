@@ -11,7 +11,7 @@ from jax.flatten_util import ravel_pytree
 
 from ._checks import concrete
 from ._custom_types import Array
-from .controls import AbstractControls
+from .controls import AbstractControls, ConstantInputs
 from .models import AbstractModel, Outputs
 from .wind import AbstractWindField, Calm
 
@@ -52,20 +52,11 @@ class Trajectory(eqx.Module):
         return self.result == diffrax.RESULTS.successful
 
 
-class _FixedInputs(eqx.Module):
-    """Constant inputs as a module, so that jit caches on structure, not on a new lambda."""
-
-    inputs: Any
-
-    def __call__(self, t, state):
-        return self.inputs
-
-
 def _as_controls(model: AbstractModel, controls):
     if controls is None:
-        return _FixedInputs(model.default_inputs())
+        return ConstantInputs(model.default_inputs())
     if isinstance(controls, eqx.Module) and not callable(controls):
-        return _FixedInputs(controls)
+        return ConstantInputs(controls)
     if not callable(controls):
         raise ValueError(
             "controls must be a callable (t, state) -> inputs (e.g. a jaxaero.controls.Schedule or "

@@ -49,7 +49,7 @@ def test_breakpoints_of_the_built_in_controls():
     assert isinstance(ap, ja.controls.AbstractControls)
     hidden = ja.controls.Autopilot(lambda t, y: guidance(t, y), ja.SixDofSequential(AEROBATIC))
     assert hidden.breakpoints is None
-    assert ja.controls.Constant(ja.PointMassInputs(alpha=0.1)).breakpoints is None
+    assert ja.controls.ConstantInputs(ja.PointMassInputs(alpha=0.1)).breakpoints is None
 
 
 @pytest.fixture(scope="module")
@@ -128,7 +128,7 @@ def test_plain_lambda_is_still_accepted():
     kw = dict(t1=2.0, ts=jnp.linspace(0.0, 2.0, 5), **TOL)
     by_lambda = ja.simulate(model, y0, controls=lambda t, y: u, **kw)
     assert by_lambda.success
-    for other in (ja.controls.Constant(u), u):
+    for other in (ja.controls.ConstantInputs(u), u):
         tr = ja.simulate(model, y0, controls=other, **kw)
         assert int(tr.stats["num_steps"]) == int(by_lambda.stats["num_steps"])
         np.testing.assert_allclose(_solution(by_lambda), _solution(tr), rtol=1e-13, atol=1e-12)
@@ -175,7 +175,7 @@ def test_stability_augmentation_formula(model_cls):
 
 
 def test_stability_augmentation_checks_its_gains():
-    schedule = ja.controls.Constant(ja.SixDofInputs(throttle=0.5))
+    schedule = ja.controls.ConstantInputs(ja.SixDofInputs(throttle=0.5))
     with pytest.raises(ValueError, match="five numbers"):
         ja.controls.StabilityAugmentation(schedule, 0.0, (0.1, 0.2))
     with pytest.raises(ValueError, match="callable"):

@@ -155,7 +155,7 @@ def test_angle_model_is_singular_at_the_vertical():
     model's rates stay bounded. (A perfectly planar loop has a_y = 0 exactly, which is
     why the angle model survives that in floating point.)
     """
-    controls = ja.controls.Constant(ja.PointMassInputs(alpha=0.02, beta=0.05, throttle=1.0))
+    controls = ja.controls.ConstantInputs(ja.PointMassInputs(alpha=0.02, beta=0.05, throttle=1.0))
     kw = dict(airspeed=90.0, inclination=np.pi / 2, course=0.4)
     ts = jnp.linspace(0.0, 3.0, 31)
     tq = ja.simulate(FLAT, entry(FLAT, **kw), t1=3.0, ts=ts, controls=controls, **TIGHT)
@@ -234,7 +234,7 @@ def test_round_earth_latitude_longitude_outputs():
         y0,
         t1=10.0,
         ts=jnp.linspace(0, 10, 3),
-        controls=ja.controls.Constant(ja.PointMassInputs(alpha=0.04, throttle=0.6)),
+        controls=ja.controls.ConstantInputs(ja.PointMassInputs(alpha=0.04, throttle=0.6)),
     )
     np.testing.assert_allclose(tr.latitude[0], 0.3)
     np.testing.assert_allclose(tr.longitude[0], -0.2)

@@ -172,7 +172,7 @@ def test_f16_state_derivative_check_case():
         engine=jnp.asarray(90.0),
     )
     u = ja.SixDofInputs(elevator=20 * DEG, aileron=-15 * DEG, rudder=-20 * DEG, throttle=0.9)
-    dy = model.vector_field(0.0, y, ja.wind.Calm(), ja.controls.Constant(u))
+    dy = model.vector_field(0.0, y, ja.wind.Calm(), ja.controls.ConstantInputs(u))
 
     def air_angles(vb):
         speed = jnp.linalg.norm(vb)
@@ -244,7 +244,7 @@ def test_turning_and_climbing_trims():
     np.testing.assert_allclose(r.bank, np.arctan(70.0 * 0.1 / 9.80665), rtol=0.02)
     climb = ja.trim(model, airspeed=70.0, altitude=1000.0, inclination=0.03)
     np.testing.assert_allclose(climb.residual, 0.0, atol=1e-9)
-    d = model.vector_field(0.0, climb.state, ja.wind.Calm(), ja.controls.Constant(climb.inputs))
+    d = model.vector_field(0.0, climb.state, ja.wind.Calm(), ja.controls.ConstantInputs(climb.inputs))
     np.testing.assert_allclose(-d.position[2], 70.0 * np.sin(0.03), rtol=1e-9)
     # A turn beyond the available thrust has no trim, and says so.
     with pytest.raises(ValueError, match="no steady flight"):
@@ -431,7 +431,7 @@ def test_saturation_table_range_flag_and_sideslip_singularity():
     y0 = seq.initial_state(
         position_n=(0.0, 0.0, -3000.0), airspeed=150.0, alpha=0.05, throttle=0.5
     )
-    hard = ja.controls.Constant(ja.SixDofInputs(elevator=-1.0, throttle=0.5))  # −57° commanded
+    hard = ja.controls.ConstantInputs(ja.SixDofInputs(elevator=-1.0, throttle=0.5))  # −57° commanded
     tr = ja.simulate(seq, y0, t1=3.0, ts=jnp.linspace(0.0, 3.0, 31), controls=hard, throw=False)
     np.testing.assert_allclose(tr.inputs.elevator, -25.0 * DEG)
     beyond = np.asarray(tr.alpha) > 45.0 * DEG
@@ -442,7 +442,7 @@ def test_saturation_table_range_flag_and_sideslip_singularity():
     # model stops with an event (not NaN) where the reference model flies on.
     aero_seq = ja.SixDofSequential(AEROBATIC)
     up = dict(position_n=(0.0, 0.0, -1000.0), airspeed=40.0, inclination=np.pi / 2)
-    idle = ja.controls.Constant(ja.SixDofInputs())
+    idle = ja.controls.ConstantInputs(ja.SixDofInputs())
     ts = jnp.linspace(0.0, 8.0, 17)
     tr2 = ja.simulate(
         aero_seq, aero_seq.initial_state(**up), t1=8.0, ts=ts, controls=idle, throw=False
@@ -457,7 +457,7 @@ def test_saturation_table_range_flag_and_sideslip_singularity():
     assert tr3.success and float(tr3.airspeed.min()) < 5.0
     # Sideslip past max_sideslip: also an event.
     narrow = ja.SixDofSequential(AEROBATIC, max_sideslip=0.3)
-    kick = ja.controls.Constant(ja.SixDofInputs(rudder=-0.5, throttle=0.5))
+    kick = ja.controls.ConstantInputs(ja.SixDofInputs(rudder=-0.5, throttle=0.5))
     y_kick = narrow.initial_state(position_n=(0.0, 0.0, -1000.0), airspeed=60.0, beta=0.2)
     tr4 = ja.simulate(
         narrow, y_kick, t1=5.0, ts=jnp.linspace(0.0, 5.0, 11), controls=kick, throw=False
@@ -545,7 +545,7 @@ def test_cg_offset_transfers_moments_like_the_book():
         body_rates=(0.3, -0.2, 0.1),
         throttle=0.6,
     )
-    u = ja.controls.Constant(
+    u = ja.controls.ConstantInputs(
         ja.SixDofInputs(elevator=-0.05, aileron=0.1, rudder=-0.05, throttle=0.6)
     )
     rates = []

@@ -7,7 +7,7 @@ import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
 
-from .._custom_types import Array
+from .._custom_types import Array, Mat3
 from .._frames import (
     cross3,
     dcm_b_abar,
@@ -86,6 +86,13 @@ class SixDofState(eqx.Module):
     body_rates: Array
     engine: Array | None = None
 
+    @property
+    def dcm_o_b(self) -> Mat3:
+        """``M_OB = M_OĀ M_ĀB``: body axes to local NED (both 6-DoF states have it)."""
+        return matmul3_nt(
+            dcm_from_quat_normalized(self.q_o_abar), dcm_b_abar(self.alpha, self.beta)
+        )
+
 
 class SixDofReferenceState(eqx.Module):
     """State of ``SixDofReference``: ``position``, kinematic velocity ``V_K`` in body axes
@@ -96,6 +103,11 @@ class SixDofReferenceState(eqx.Module):
     q_o_b: Array
     body_rates: Array
     engine: Array | None = None
+
+    @property
+    def dcm_o_b(self) -> Mat3:
+        """``M_OB``: body axes to local NED (both 6-DoF states have it)."""
+        return dcm_from_quat_normalized(self.q_o_b)
 
 
 def _inputs(controls, t, state) -> SixDofInputs:

@@ -14,11 +14,11 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 
-from ._custom_types import Array, Scalar
-from .aircraft._daveml import _by_name, _load, _to_si
-from .controls import AbstractControls, Constant
-from .models import SixDofInputs
-from .wind import AbstractWindField, Calm
+from .._custom_types import Array, Scalar
+from ..aircraft._daveml import _by_name, _load, _to_si
+from ..models import SixDofInputs
+from ..wind import AbstractWindField, Calm
+from ._base import AbstractControls, ConstantInputs
 
 #: S-119 standard names of the flight state the controls feed, and the quantity (SI) each is.
 STATE_NAMES = {
@@ -84,7 +84,7 @@ class DAVEMLControls(AbstractControls):
 
     def state_quantities(self, t: Scalar, state) -> dict[str, Array]:
         """The flight quantities fed to the law, SI (rad, m, m/s), by quantity name."""
-        out = self.model.outputs(t, state, self.wind, Constant(self.model.default_inputs()))
+        out = self.model.outputs(t, state, self.wind, ConstantInputs(self.model.default_inputs()))
         density = self.model.atmosphere(out.altitude).density
         density_0 = self.model.atmosphere(jnp.zeros_like(out.altitude)).density
         rates = out.body_rates if self.rates == "inertial" else out.aero_rates_b
