@@ -15,42 +15,11 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from ._readers import from_csv, from_dataframe, from_jsbsim_csv, from_parquet
+from ._signals import INPUTS, MEASUREMENTS, SIGNALS
+from ._simulated import trajectory_signals
+from ._ulog import read_ulog_as
 from ._units import SIGNAL_KINDS
-
-INPUTS: tuple[str, ...] = ("elevator", "aileron", "rudder", "throttle")
-"""Input (control) signals: elevator, aileron, rudder deflections (rad), throttle (0–1)."""
-
-MEASUREMENTS: tuple[str, ...] = (
-    "airspeed",
-    "alpha",
-    "beta",
-    "p",
-    "q",
-    "r",
-    "roll",
-    "pitch",
-    "yaw",
-    "north",
-    "east",
-    "down",
-    "ax",
-    "ay",
-    "az",
-    "v_north",
-    "v_east",
-    "v_down",
-    "altitude",
-    "quat_w",
-    "quat_x",
-    "quat_y",
-    "quat_z",
-)
-"""Measured signals (SI). ``ax, ay, az`` are body-axis specific force (what an accelerometer
-reads, m/s²); ``quat_*`` is the body attitude ``q_OB`` (scalar first, NED → body as in
-DESIGN.md §2: ``dcm_from_quat(q)`` maps body components to NED components)."""
-
-SIGNALS: tuple[str, ...] = INPUTS + MEASUREMENTS
-"""Every allowed signal name, in canonical order."""
 
 _QUAT = ("quat_w", "quat_x", "quat_y", "quat_z")
 _WRAPPED = ("roll", "yaw")  # angles on (-π, π]: interpolated along the shorter arc
@@ -201,8 +170,6 @@ class FlightLog:
         model's own force evaluation); ``model``, ``controls`` and ``wind`` are no longer
         needed (deprecated, ignored). Samples after a failed solve (``inf``) are masked.
         """
-        from ._simulated import trajectory_signals
-
         if model is not None or controls is not None or wind is not None:
             import warnings
 
@@ -224,9 +191,7 @@ class FlightLog:
         **kwargs: Any,
     ) -> FlightLog:
         """A `FlightLog` from a `pandas.DataFrame`; arguments as for `from_csv`."""
-        from ._readers import from_dataframe
-
-        return from_dataframe(df, columns, units, **kwargs)
+        return from_dataframe(cls, df, columns, units, **kwargs)
 
     @classmethod
     def from_csv(
@@ -259,9 +224,7 @@ class FlightLog:
         **Returns:** the `FlightLog`, with ``metadata["source"]``, ``["columns"]``,
         ``["units"]`` recording what was read.
         """
-        from ._readers import from_csv
-
-        return from_csv(path, columns, units, read_csv_kwargs=read_csv_kwargs, **kwargs)
+        return from_csv(cls, path, columns, units, read_csv_kwargs=read_csv_kwargs, **kwargs)
 
     @classmethod
     def from_parquet(
@@ -272,9 +235,7 @@ class FlightLog:
         **kwargs: Any,
     ) -> FlightLog:
         """Read a Parquet file (`pandas.read_parquet` with pyarrow); arguments as `from_csv`."""
-        from ._readers import from_parquet
-
-        return from_parquet(path, columns, units, **kwargs)
+        return from_parquet(cls, path, columns, units, **kwargs)
 
     @classmethod
     def from_jsbsim_csv(
@@ -325,9 +286,7 @@ class FlightLog:
         written under a caption); `**kwargs` as for `FlightLog`. If JSBSim was reset
         mid-file (a second header), only the first run is read.
         """
-        from ._readers import from_jsbsim_csv
-
-        return from_jsbsim_csv(path, columns, units, **kwargs)
+        return from_jsbsim_csv(cls, path, columns, units, **kwargs)
 
     @classmethod
     def from_ulog(
@@ -341,16 +300,49 @@ class FlightLog:
         max_gap_factor: float = 5.0,
         **kwargs: Any,
     ) -> FlightLog:
-        """Read a PX4 ULog file (via `pyulog`) onto one time base.
+        """Read a PX4 ULog file (via `pyulog`) into a `FlightLog` on one time base.
 
-        Reads attitude quaternion, body rates, local position and velocity, true airspeed,
-        specific force and throttle (and the surfaces, given `surface_limits` in rad at
-        full command); see `jaxaero.io.read_ulog` for the topics, the signs and the
-        merging rule. `**kwargs`: `name`, `metadata`, `nan_policy` as for `FlightLog`.
+        What it reads (the first topic listed that the file has, for each signal):
+
+        - ``vehicle_attitude.q[0..3]`` → ``quat_w..quat_z`` (``q_OB``: FRD body to NED);
+        - ``vehicle_angular_velocity.xyz[0..2]`` (else ``vehicle_attitude.rollspeed`` …) →
+          ``p, q, r`` (rad/s);
+        - ``vehicle_local_position.x, y, z, vx, vy, vz`` → ``north, east, down, v_north,
+          v_east, v_down`` (m, m/s, from the local origin), and ``ref_alt − z`` → ``altitude``
+          where the topic has ``ref_alt``;
+        - ``airspeed_validated.true_airspeed_m_s`` (else ``airspeed.true_airspeed_m_s``) →
+          ``airspeed``;
+        - ``vehicle_acceleration.xyz`` (else ``sensor_combined.accelerometer_m_s2``) →
+          ``ax, ay, az`` (body specific force, m/s²);
+        - ``actuator_controls_0.control[3]`` → ``throttle``; ``control[0..2]`` (roll, pitch,
+          yaw commands, −1..1) → ``aileron, elevator, rudder`` only with `surface_limits`
+          (rad at full command): ``surface = −limit · control`` (PX4's positive roll, pitch,
+          yaw commands are right wing down, nose up, nose right: right aileron, elevator
+          trailing edge up and rudder trailing edge right, all negative in jaxaero's
+          convention). ``actuator_outputs`` (PWM, mixer-specific) is not read.
+
+        Timestamps are µs since boot and become s since boot. The time base is the
+        timestamps of `base_topic` (default ``vehicle_attitude``, else the first topic read)
+        or, with `rate` (Hz), a uniform grid from the first to the last sample of any topic.
+        Every other topic is interpolated onto it as `FlightLog.resample` does (never across
+        a NaN, nor across an interval longer than `max_gap_factor` × that topic's median
+        interval); base times outside a topic's own span are masked for its signals.
+        Repeated timestamps within a topic keep the first sample.
+
+        **Arguments:**
+
+        - `path`: the ``.ulg`` file.
+        - `rate`, `base_topic`: the time base, as above.
+        - `surface_limits`: dict ``{"elevator": rad, "aileron": rad, "rudder": rad}``, the
+          deflection at full command of each surface to read.
+        - `instance`: the multi-instance id of each topic to read (``multi_id``).
+        - `name`, `metadata`, `nan_policy`: as for `FlightLog` (name defaults to the stem).
+
+        **Returns:** the `FlightLog`; ``metadata["topics"]`` says which topic and field each
+        signal came from, ``metadata["ulog_info"]`` holds the file's info messages.
         """
-        from ._ulog import read_ulog
-
-        return read_ulog(
+        return read_ulog_as(
+            cls,
             path,
             rate=rate,
             base_topic=base_topic,
@@ -677,3 +669,8 @@ class FlightLog:
         import pandas as pd
 
         return pd.DataFrame({"time": self._time, **self._with_nan()})
+
+
+def read_ulog(path: Any, **kwargs: Any) -> FlightLog:
+    """Read a PX4 ULog file into a `FlightLog`: the same as `FlightLog.from_ulog` (see there)."""
+    return FlightLog.from_ulog(path, **kwargs)

@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from ._flight_log import SIGNALS, FlightLog
+from ._signals import SIGNALS
 from ._units import si_factor
 
 
@@ -34,11 +34,12 @@ def _column_values(df, signal: str, column: str) -> np.ndarray:
 
 
 def from_dataframe(
+    cls,
     df,
     columns: Mapping[str, str] | None = None,
     units: Mapping[str, str] | None = None,
     **kwargs: Any,
-) -> FlightLog:
+) -> Any:
     """A `FlightLog` from a `pandas.DataFrame`; see `FlightLog.from_csv` for the arguments."""
     if columns is None:
         columns = {c: c for c in df.columns if c in SIGNALS}
@@ -64,30 +65,32 @@ def from_dataframe(
     metadata = dict(kwargs.pop("metadata", None) or {})
     metadata.setdefault("columns", columns)
     metadata.setdefault("units", {s: units.get(s, "SI") for s in columns})
-    return FlightLog(time, signals, metadata=metadata, **kwargs)
+    return cls(time, signals, metadata=metadata, **kwargs)
 
 
-def _read_table(path, reader, columns, units, kwargs):
+def _read_table(cls, path, reader, columns, units, kwargs):
     kwargs = dict(kwargs)
     metadata = dict(kwargs.pop("metadata", None) or {})
     metadata.setdefault("source", os.fspath(path))
     kwargs.setdefault("name", Path(path).stem)
-    return from_dataframe(reader(path), columns, units, metadata=metadata, **kwargs)
+    return from_dataframe(cls, reader(path), columns, units, metadata=metadata, **kwargs)
 
 
-def from_csv(path, columns=None, units=None, *, read_csv_kwargs=None, **kwargs) -> FlightLog:
+def from_csv(cls, path, columns=None, units=None, *, read_csv_kwargs=None, **kwargs) -> Any:
     """See `FlightLog.from_csv`."""
     import pandas as pd
 
     opts = {"skipinitialspace": True, **(read_csv_kwargs or {})}
-    return _read_table(path, lambda p: pd.read_csv(p, **opts), columns, units, kwargs)
+    return _read_table(cls, path, lambda p: pd.read_csv(p, **opts), columns, units, kwargs)
 
 
-def from_parquet(path, columns=None, units=None, **kwargs) -> FlightLog:
+def from_parquet(cls, path, columns=None, units=None, **kwargs) -> Any:
     """See `FlightLog.from_parquet`."""
     import pandas as pd
 
-    return _read_table(path, lambda p: pd.read_parquet(p, engine="pyarrow"), columns, units, kwargs)
+    return _read_table(
+        cls, path, lambda p: pd.read_parquet(p, engine="pyarrow"), columns, units, kwargs
+    )
 
 
 # --- JSBSim -----------------------------------------------------------------------------------
@@ -154,7 +157,7 @@ JSBSIM_AILERON: tuple[tuple[str, str, str], ...] = (
 )
 
 
-def from_jsbsim_csv(path, columns=None, units=None, **kwargs) -> FlightLog:
+def from_jsbsim_csv(cls, path, columns=None, units=None, **kwargs) -> Any:
     """See `FlightLog.from_jsbsim_csv`."""
     import pandas as pd
 
@@ -206,4 +209,4 @@ def from_jsbsim_csv(path, columns=None, units=None, **kwargs) -> FlightLog:
     metadata.setdefault("columns", chosen)
     metadata.setdefault("units", chosen_units)
     kwargs.setdefault("name", Path(path).stem)
-    return FlightLog(time_s, data, metadata=metadata, **kwargs)
+    return cls(time_s, data, metadata=metadata, **kwargs)

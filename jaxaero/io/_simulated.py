@@ -4,7 +4,7 @@ from typing import Any
 
 import numpy as np
 
-from ._flight_log import INPUTS, MEASUREMENTS
+from ._signals import INPUTS, MEASUREMENTS
 
 DEFAULT_SIGNALS: tuple[str, ...] = INPUTS + tuple(
     s

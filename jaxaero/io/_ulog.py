@@ -9,8 +9,6 @@ from typing import Any
 
 import numpy as np
 
-from ._flight_log import FlightLog
-
 # (topic, {signal: field}), best first: a signal is read from the first topic listed for it
 # that the file has (with all its fields). PX4 conventions: vehicle_attitude.q is the
 # Hamilton quaternion rotating FRD body components to NED (q_OB, scalar first);
@@ -55,7 +53,8 @@ def _dataset(ulog, topic: str, instance: int):
     return None
 
 
-def read_ulog(
+def read_ulog_as(
+    cls,
     path: Any,
     *,
     rate: float | None = None,
@@ -66,48 +65,8 @@ def read_ulog(
     name: str | None = None,
     metadata: Mapping[str, Any] | None = None,
     nan_policy: str = "mask",
-) -> FlightLog:
-    """Read a PX4 ULog file into a `FlightLog` on one time base.
-
-    What it reads (the first topic listed that the file has, for each signal):
-
-    - ``vehicle_attitude.q[0..3]`` → ``quat_w..quat_z`` (``q_OB``: FRD body to NED);
-    - ``vehicle_angular_velocity.xyz[0..2]`` (else ``vehicle_attitude.rollspeed`` …) →
-      ``p, q, r`` (rad/s);
-    - ``vehicle_local_position.x, y, z, vx, vy, vz`` → ``north, east, down, v_north,
-      v_east, v_down`` (m, m/s, from the local origin), and ``ref_alt − z`` → ``altitude``
-      where the topic has ``ref_alt``;
-    - ``airspeed_validated.true_airspeed_m_s`` (else ``airspeed.true_airspeed_m_s``) →
-      ``airspeed``;
-    - ``vehicle_acceleration.xyz`` (else ``sensor_combined.accelerometer_m_s2``) →
-      ``ax, ay, az`` (body specific force, m/s²);
-    - ``actuator_controls_0.control[3]`` → ``throttle``; ``control[0..2]`` (roll, pitch,
-      yaw commands, −1..1) → ``aileron, elevator, rudder`` only with `surface_limits`
-      (rad at full command): ``surface = −limit · control`` (PX4's positive roll, pitch,
-      yaw commands are right wing down, nose up, nose right: right aileron, elevator
-      trailing edge up and rudder trailing edge right, all negative in jaxaero's
-      convention). ``actuator_outputs`` (PWM, mixer-specific) is not read.
-
-    Timestamps are µs since boot and become s since boot. The time base is the
-    timestamps of `base_topic` (default ``vehicle_attitude``, else the first topic read)
-    or, with `rate` (Hz), a uniform grid from the first to the last sample of any topic.
-    Every other topic is interpolated onto it as `FlightLog.resample` does (never across
-    a NaN, nor across an interval longer than `max_gap_factor` × that topic's median
-    interval); base times outside a topic's own span are masked for its signals.
-    Repeated timestamps within a topic keep the first sample.
-
-    **Arguments:**
-
-    - `path`: the ``.ulg`` file.
-    - `rate`, `base_topic`: the time base, as above.
-    - `surface_limits`: dict ``{"elevator": rad, "aileron": rad, "rudder": rad}``, the
-      deflection at full command of each surface to read.
-    - `instance`: the multi-instance id of each topic to read (``multi_id``).
-    - `name`, `metadata`, `nan_policy`: as for `FlightLog` (name defaults to the stem).
-
-    **Returns:** the `FlightLog`; ``metadata["topics"]`` says which topic and field each
-    signal came from, ``metadata["ulog_info"]`` holds the file's info messages.
-    """
+) -> Any:
+    """A `cls` (a `FlightLog`) from a PX4 ULog file; see `FlightLog.from_ulog`."""
     try:
         from pyulog import ULog
     except ImportError as e:  # pragma: no cover - optional dependency
@@ -189,7 +148,7 @@ def read_ulog(
             for s in sig:
                 signals[s] = np.full(time.shape, np.nan)
             continue
-        part = FlightLog(t_topic, sig, nan_policy="mask")
+        part = cls(t_topic, sig, nan_policy="mask")
         inside = (time >= t_topic[0]) & (time <= t_topic[-1])
         gap = max_gap_factor * float(np.median(np.diff(t_topic)))
         if inside.sum() >= 2:
@@ -207,7 +166,7 @@ def read_ulog(
         "start_timestamp_us": int(ulog.start_timestamp),
     }
     meta.update(metadata or {})
-    return FlightLog(
+    return cls(
         time,
         signals,
         name=Path(path).stem if name is None else name,
