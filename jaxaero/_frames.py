@@ -101,11 +101,6 @@ def quat_mul(p: Quat, q: Quat) -> Quat:
     )
 
 
-def quat_conj(q: Quat) -> Quat:
-    """Conjugate (the inverse of a unit quaternion)."""
-    return q * jnp.array([1.0, -1.0, -1.0, -1.0], dtype=q.dtype)
-
-
 def quat_x(angle: Scalar) -> Quat:
     """Elementary rotation about x: ``(cos a/2, sin a/2, 0, 0)``."""
     h = 0.5 * jnp.asarray(angle)

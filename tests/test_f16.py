@@ -35,12 +35,12 @@ import jax.numpy as jnp
 import numpy as np
 import optimistix as optx
 import pytest
+from f16_book import adc, f16_state_derivative, inertia_coefficients
 
 from jaxaero.aircraft import _f16_data as data
 from jaxaero.aircraft._f16_model import (
     BOOK_TABLES,
     F16Tables,
-    adc,
     cl,
     cm,
     cn,
@@ -52,8 +52,6 @@ from jaxaero.aircraft._f16_model import (
     dnda,
     dndr,
     f16_aero,
-    f16_state_derivative,
-    inertia_coefficients,
     pdot,
     tgear,
     thrust,
