@@ -44,7 +44,7 @@ RATE_FRAMES = ("earth", "ned", "inertial")
 the Earth (``ω^EB_B``, default: gyro data corrected for the Earth's rotation, NASA's check
 cases), to the local NED frame (``ω^OB_B``) or to inertial space (``ω^IB_B``, raw gyros)."""
 
-INITIAL_KEYWORDS = (
+_PATH_KEYWORDS = (
     "position_n",
     "latitude",
     "longitude",
@@ -54,23 +54,18 @@ INITIAL_KEYWORDS = (
     "course",
     "inclination",
     "bank",
-    "alpha",
-    "beta",
-    "euler",
-    "body_rates",
-    "rates",
-    "throttle",
-    "roll_rate",
-    "wind",
-    "t0",
 )
+ATTITUDE_KEYWORDS = ("alpha", "beta", "euler", "body_rates", "rates", "throttle")
+"""The ``initial_state`` keywords of a 6-DoF attitude (and engine)."""
+
+INITIAL_KEYWORDS = _PATH_KEYWORDS + ATTITUDE_KEYWORDS + ("roll_rate", "wind", "t0")
 """Every keyword of ``AbstractModel.initial_state``; each model honours a subset."""
 
 RENAMED_KEYWORDS = {"position_ned": "position_n", "velocity_ned": "velocity_o"}
 """Old ``initial_state`` keyword -> new (frame suffixes: ``_n`` navigation, ``_o`` local NED);
 the old names work for one release with a ``DeprecationWarning``."""
 
-POSITION_VELOCITY_KEYWORDS = INITIAL_KEYWORDS[:9] + ("wind", "t0")
+POSITION_VELOCITY_KEYWORDS = _PATH_KEYWORDS + ("wind", "t0")
 """The keywords every model honours: position, velocity and aerodynamic angles, wind, time."""
 
 
@@ -557,6 +552,47 @@ def initial_condition(model: AbstractModel, given: dict) -> InitialCondition:
     )
 
 
+def model_outputs(
+    model: AbstractModel,
+    tr: Translational,
+    position: Array,
+    airspeed: Array,
+    alpha: Array,
+    beta: Array,
+    angles: tuple,
+    inputs: Any,
+    force_b: Vec3,
+    load_factor: Array,
+    **extra,
+) -> Outputs:
+    """The ``Outputs`` every model gives, from one translational evaluation (``tr``) and the
+    body-axis force ``force_b`` (N); ``angles``: the aerodynamic course, inclination, bank
+    (rad); ``extra``: the model's own fields (``body_rates`` …)."""
+    latitude, longitude, altitude = model.earth.geodetic(position)
+    course, inclination, bank = angles
+    return Outputs(
+        position_n=tr.position_n,
+        velocity_o=tr.velocity_o,
+        altitude=altitude,
+        latitude=latitude,
+        longitude=longitude,
+        airspeed=airspeed,
+        alpha=alpha,
+        beta=beta,
+        course=course,
+        inclination=inclination,
+        bank=bank,
+        wind_o=tr.wind.wind_o,
+        throttle=inputs.throttle,
+        mach=tr.mach,
+        load_factor=load_factor,
+        specific_force_b=force_b / model.aircraft.mass,
+        inputs=inputs,
+        position_ecef=model.earth.position_e(position),
+        **extra,
+    )
+
+
 def evaluate_controls(controls, t, state, expected: type, signature: str):
     """``controls(t, state)``, with a clear error if it returns the wrong kind of inputs."""
     inputs = controls(t, state)
@@ -587,6 +623,15 @@ def check_airspeed(airspeed: Array, minimum: float, model_name: str) -> Array:
         "air-relative frame is undefined at rest relative to the air (SixDofReference "
         "handles V_A = 0).",
     )
+
+
+def check_aircraft(aircraft, model_name: str) -> None:
+    """A one-line error unless ``aircraft`` is a ``jaxaero.aircraft.Aircraft``."""
+    if not isinstance(aircraft, Aircraft):
+        raise ValueError(
+            f"{model_name}(aircraft, ...) needs a jaxaero.aircraft.Aircraft (e.g. "
+            f"jaxaero.aircraft.aerobatic()); got {type(aircraft).__name__}."
+        )
 
 
 def default_earth_atmosphere(earth, atmosphere):

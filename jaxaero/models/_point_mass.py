@@ -24,11 +24,13 @@ from ._base import (
     AbstractModel,
     InitialCondition,
     Outputs,
+    check_aircraft,
     check_airspeed,
     check_unit_quaternion,
     default_earth_atmosphere,
     evaluate_controls,
     flight_path_rates,
+    model_outputs,
     thrust_abar,
     translational,
     turn_residual,
@@ -114,43 +116,28 @@ class _PointMassCommon(AbstractModel):
         )
 
     def _trim_residual(self, t, state, inputs, wind, turn_rate, dcm_o_abar):
-        force = _point_mass_force(self.aircraft, inputs)
-        tr = translational(self, t, state.position, state.airspeed, dcm_o_abar, force, wind)
+        tr = self._translational(t, state, dcm_o_abar, inputs, wind)
         return turn_residual(tr, state.airspeed, dcm_o_abar, turn_rate)
+
+    def _translational(self, t, state, dcm_o_abar, inputs, wind):
+        force = _point_mass_force(self.aircraft, inputs)
+        return translational(self, t, state.position, state.airspeed, dcm_o_abar, force, wind)
 
     def _outputs(self, t, state, wind, controls, dcm_o_abar, angles, quaternion_norm=None):
         inputs = _inputs(controls, t, state)
-        tr = translational(
+        tr = self._translational(t, state, dcm_o_abar, inputs, wind)
+        return model_outputs(
             self,
-            t,
+            tr,
             state.position,
             state.airspeed,
-            dcm_o_abar,
-            _point_mass_force(self.aircraft, inputs),
-            wind,
-        )
-        latitude, longitude, altitude = self.earth.geodetic(state.position)
-        mass = self.aircraft.mass
-        return Outputs(
-            position_n=tr.position_n,
-            velocity_o=tr.velocity_o,
-            altitude=altitude,
-            latitude=latitude,
-            longitude=longitude,
-            airspeed=state.airspeed,
-            alpha=inputs.alpha,
-            beta=inputs.beta,
-            course=angles[0],
-            inclination=angles[1],
-            bank=angles[2],
-            wind_o=tr.wind.wind_o,
-            throttle=inputs.throttle,
-            mach=tr.mach,
-            load_factor=-tr.force_abar[2] / (mass * G0),
-            specific_force_b=matvec3(dcm_b_abar(inputs.alpha, inputs.beta), tr.force_abar) / mass,
-            inputs=inputs,
+            inputs.alpha,
+            inputs.beta,
+            angles,
+            inputs,
+            matvec3(dcm_b_abar(inputs.alpha, inputs.beta), tr.force_abar),
+            load_factor=-tr.force_abar[2] / (self.aircraft.mass * G0),
             quaternion_norm=quaternion_norm,
-            position_ecef=self.earth.position_e(state.position),
         )
 
 
@@ -180,11 +167,7 @@ class PointMassQuaternion(_PointMassCommon):
     norm_gain: float
 
     def __init__(self, aircraft, *, earth=None, atmosphere=None, norm_gain: float = 1.0):
-        if not isinstance(aircraft, Aircraft):
-            raise ValueError(
-                "PointMassQuaternion(aircraft, ...) needs a jaxaero.aircraft.Aircraft (e.g. "
-                f"jaxaero.aircraft.aerobatic()); got {type(aircraft).__name__}."
-            )
+        check_aircraft(aircraft, "PointMassQuaternion")
         self.aircraft = aircraft
         self.earth, self.atmosphere = default_earth_atmosphere(earth, atmosphere)
         self.norm_gain = norm_gain
@@ -200,15 +183,7 @@ class PointMassQuaternion(_PointMassCommon):
     def vector_field(self, t, state: PointMassState, wind: AbstractWindField, controls):
         inputs = _inputs(controls, t, state)
         dcm = dcm_from_quat_normalized(state.q_o_abar)
-        tr = translational(
-            self,
-            t,
-            state.position,
-            state.airspeed,
-            dcm,
-            _point_mass_force(self.aircraft, inputs),
-            wind,
-        )
+        tr = self._translational(t, state, dcm, inputs, wind)
         dv, omega_y, omega_z = flight_path_rates(tr.accel_abar, state.airspeed)
         omega_o_abar = jnp.stack([inputs.roll_rate * jnp.ones_like(dv), omega_y, omega_z])
         return PointMassState(
@@ -244,11 +219,7 @@ class PointMassAngles(_PointMassCommon):
     atmosphere: AbstractAtmosphere
 
     def __init__(self, aircraft, *, earth=None, atmosphere=None):
-        if not isinstance(aircraft, Aircraft):
-            raise ValueError(
-                "PointMassAngles(aircraft, ...) needs a jaxaero.aircraft.Aircraft; got "
-                f"{type(aircraft).__name__}."
-            )
+        check_aircraft(aircraft, "PointMassAngles")
         self.aircraft = aircraft
         self.earth, self.atmosphere = default_earth_atmosphere(earth, atmosphere)
 
@@ -272,15 +243,7 @@ class PointMassAngles(_PointMassCommon):
 
     def vector_field(self, t, state: PointMassAnglesState, wind, controls):
         inputs = _inputs(controls, t, state)
-        tr = translational(
-            self,
-            t,
-            state.position,
-            state.airspeed,
-            self._dcm(state),
-            _point_mass_force(self.aircraft, inputs),
-            wind,
-        )
+        tr = self._translational(t, state, self._dcm(state), inputs, wind)
         a = tr.accel_abar
         cm, sm = jnp.cos(state.bank), jnp.sin(state.bank)
         a_y = cm * a[1] - sm * a[2]

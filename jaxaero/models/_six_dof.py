@@ -31,28 +31,24 @@ from ..earth import AbstractEarth
 from ..wind import AbstractWindField
 from ..wind._kinematics import aerodynamic_rates, path_kinematics
 from ._base import (
+    ATTITUDE_KEYWORDS,
     POSITION_VELOCITY_KEYWORDS,
     AbstractModel,
     FlightContext,
     InitialCondition,
     Outputs,
     air_data,
+    check_aircraft,
     check_airspeed,
     check_unit_quaternion,
     default_earth_atmosphere,
     evaluate_controls,
     flight_path_rates,
+    model_outputs,
     translational,
 )
 
-SIX_DOF_KEYWORDS = POSITION_VELOCITY_KEYWORDS + (
-    "alpha",
-    "beta",
-    "euler",
-    "body_rates",
-    "rates",
-    "throttle",
-)
+SIX_DOF_KEYWORDS = POSITION_VELOCITY_KEYWORDS + ATTITUDE_KEYWORDS
 
 
 class SixDofInputs(eqx.Module):
@@ -281,11 +277,7 @@ class SixDofSequential(_SixDofCommon):
         max_sideslip=1.3962634015954636,  # 80°
         min_airspeed=1.0,
     ):
-        if not isinstance(aircraft, Aircraft):
-            raise ValueError(
-                f"SixDofSequential(aircraft, ...) needs a jaxaero.aircraft.Aircraft; got "
-                f"{type(aircraft).__name__}."
-            )
+        check_aircraft(aircraft, "SixDofSequential")
         _check_inertia(aircraft, "SixDofSequential")
         self.aircraft = aircraft
         self.earth, self.atmosphere = default_earth_atmosphere(earth, atmosphere)
@@ -414,32 +406,21 @@ def _six_dof_outputs(
     rates_a,
     in_range,
 ):
-    latitude, longitude, altitude = model.earth.geodetic(position)
-    angles = euler_from_quat(q_o_abar)
-    mass = model.aircraft.mass
-    return Outputs(
-        position_n=tr.position_n,
-        velocity_o=tr.velocity_o,
-        altitude=altitude,
-        latitude=latitude,
-        longitude=longitude,
-        airspeed=airspeed,
-        alpha=alpha,
-        beta=beta,
-        course=angles[0],
-        inclination=angles[1],
-        bank=angles[2],
-        wind_o=tr.wind.wind_o,
-        throttle=inputs.throttle,
-        mach=tr.mach,
-        load_factor=-force_b[2] / (mass * G0),
-        specific_force_b=force_b / mass,
+    return model_outputs(
+        model,
+        tr,
+        position,
+        airspeed,
+        alpha,
+        beta,
+        euler_from_quat(q_o_abar),
+        inputs,
+        force_b,
+        load_factor=-force_b[2] / (model.aircraft.mass * G0),
         body_rates=body_rates,
         euler=euler_from_quat(q_o_b),
         aero_rates_b=rates_a,
-        inputs=inputs,
         aero_in_range=in_range,
-        position_ecef=model.earth.position_e(position),
     )
 
 
@@ -485,11 +466,7 @@ class SixDofReference(_SixDofCommon):
     starts_at_rest: ClassVar[bool] = True
 
     def __init__(self, aircraft, *, earth=None, atmosphere=None, norm_gain=1.0):
-        if not isinstance(aircraft, Aircraft):
-            raise ValueError(
-                f"SixDofReference(aircraft, ...) needs a jaxaero.aircraft.Aircraft; got "
-                f"{type(aircraft).__name__}."
-            )
+        check_aircraft(aircraft, "SixDofReference")
         _check_inertia(aircraft, "SixDofReference")
         self.aircraft = aircraft
         self.earth, self.atmosphere = default_earth_atmosphere(earth, atmosphere)

@@ -22,13 +22,11 @@ from ._base import (
     check_unit_quaternion,
     default_earth_atmosphere,
     flight_path_rates,
-    translational,
 )
 from ._point_mass import (
     PointMassInputs,
     PointMassQuaternion,
     _inputs,
-    _point_mass_force,
     _PointMassCommon,
 )
 
@@ -113,15 +111,7 @@ class PointMassSubstitute(_PointMassCommon):
     def vector_field(self, t, state, wind, controls):
         command, applied = self._applied(t, state, controls)
         dcm = dcm_from_quat_normalized(state.q_o_abar)
-        tr = translational(
-            self,
-            t,
-            state.position,
-            state.airspeed,
-            dcm,
-            _point_mass_force(self.aircraft, applied),
-            wind,
-        )
+        tr = self._translational(t, state, dcm, applied, wind)
         dv, omega_y, omega_z = flight_path_rates(tr.accel_abar, state.airspeed)
         omega = jnp.stack([applied.roll_rate, omega_y, omega_z])
         target = jnp.stack([command.alpha, command.beta, command.roll_rate])

@@ -16,9 +16,9 @@ import math
 import jax.numpy as jnp
 import numpy as np
 
+from .._checks import concrete, require_positive, require_shape
 from .._custom_types import Array, Scalar, Vec3
 from ._base import AbstractWindField
-from ._shear import _concrete, _require_positive, _require_shape
 
 
 def _radial_peak() -> tuple[float, float]:
@@ -147,11 +147,11 @@ class Downburst(AbstractWindField):
         self.radius = jnp.asarray(radius)
         self.z_star = jnp.asarray(z_star)
         self.epsilon = jnp.asarray(epsilon)
-        _require_shape(self.center_ne, (2,), "Downburst(center_ne=...) (north, east in m)")
+        require_shape(self.center_ne, (2,), "Downburst(center_ne=...) (north, east in m)")
         for name in ("radius", "z_star", "epsilon"):
-            _require_shape(getattr(self, name), (), f"Downburst({name}=...)")
-            _require_positive(getattr(self, name), f"Downburst({name}=...) (m)")
-        z_star_c, epsilon_c = _concrete(self.z_star), _concrete(self.epsilon)
+            require_shape(getattr(self, name), (), f"Downburst({name}=...)")
+            require_positive(getattr(self, name), f"Downburst({name}=...) (m)")
+        z_star_c, epsilon_c = concrete(self.z_star), concrete(self.epsilon)
         if z_star_c is not None and epsilon_c is not None and not np.all(epsilon_c < z_star_c):
             raise ValueError(
                 "Downburst(epsilon=...) must be smaller than z_star (the boundary layer lies "
@@ -159,13 +159,13 @@ class Downburst(AbstractWindField):
             )
         if lambda_scale is None:
             max_outflow = jnp.asarray(max_outflow)
-            _require_shape(max_outflow, (), "Downburst(max_outflow=...)")
-            _require_positive(max_outflow, "Downburst(max_outflow=...) (m/s)")
+            require_shape(max_outflow, (), "Downburst(max_outflow=...)")
+            require_positive(max_outflow, "Downburst(max_outflow=...) (m/s)")
             peak = RADIAL_PEAK_VALUE * _peak_profile(self.z_star, self.epsilon)
             lambda_scale = 2.0 * max_outflow / (self.radius * peak)
         self.lambda_scale = jnp.asarray(lambda_scale)
-        _require_shape(self.lambda_scale, (), "Downburst(lambda_scale=...)")
-        _require_positive(self.lambda_scale, "Downburst(lambda_scale=...) (1/s)")
+        require_shape(self.lambda_scale, (), "Downburst(lambda_scale=...)")
+        require_positive(self.lambda_scale, "Downburst(lambda_scale=...) (1/s)")
 
     @property
     def max_outflow(self):

@@ -10,9 +10,9 @@ import interpax
 import jax.numpy as jnp
 import numpy as np
 
+from .._checks import concrete
 from .._custom_types import Array, Scalar, Vec3
 from ._base import AbstractWindField
-from ._shear import _concrete
 
 METHODS = ("cubic2", "cubic", "catmull-rom", "akima", "monotonic")
 OUTSIDE = ("clamp", "extrapolate", "nan")
@@ -21,7 +21,7 @@ _DERIVATIVE_NAMES = ("fx", "fy", "fz", "fxy", "fxz", "fyz", "fxyz")
 
 def _even(coord) -> bool:
     """Whether concrete knots are evenly spaced (False when traced: binary search then)."""
-    c = _concrete(coord)
+    c = concrete(coord)
     if c is None or c.size < 3:
         return c is not None
     d = np.diff(c)
@@ -29,7 +29,7 @@ def _even(coord) -> bool:
 
 
 def _check_increasing(coord, name: str) -> None:
-    c = _concrete(coord)
+    c = concrete(coord)
     if c is not None and c.size > 1 and not np.all(np.diff(c) > 0):
         raise ValueError(
             f"Gridded({name}=...) must be strictly increasing; got {c}. (Flip the axis of the "

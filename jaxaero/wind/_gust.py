@@ -4,10 +4,10 @@ import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
 
+from .._checks import concrete, require_positive, require_shape
 from .._custom_types import Scalar, Vec3, VecLike
 from .._frames import dot3, norm3
 from ._base import AbstractWindField
-from ._shear import _concrete, _require_positive, _require_shape
 
 
 def _one_minus_cos(phase: Scalar) -> Scalar:
@@ -40,10 +40,10 @@ class DiscreteGust(AbstractWindField):
     duration: Scalar = eqx.field(converter=jnp.asarray)
 
     def __check_init__(self):
-        _require_shape(self.amplitude, (3,), "DiscreteGust(amplitude=...)")
-        _require_shape(self.start_time, (), "DiscreteGust(start_time=...)")
-        _require_shape(self.duration, (), "DiscreteGust(duration=...)")
-        _require_positive(self.duration, "DiscreteGust(duration=...) (s)")
+        require_shape(self.amplitude, (3,), "DiscreteGust(amplitude=...)")
+        require_shape(self.start_time, (), "DiscreteGust(start_time=...)")
+        require_shape(self.duration, (), "DiscreteGust(duration=...)")
+        require_positive(self.duration, "DiscreteGust(duration=...) (s)")
 
     def __call__(self, position_n: Vec3, t: Scalar) -> Vec3:
         shape = _one_minus_cos((t - self.start_time) / self.duration)
@@ -80,12 +80,12 @@ class TravellingGust(AbstractWindField):
     start: Scalar = eqx.field(converter=jnp.asarray, default=0.0)
 
     def __check_init__(self):
-        _require_shape(self.amplitude, (3,), "TravellingGust(amplitude=...)")
-        _require_shape(self.direction, (3,), "TravellingGust(direction=...)")
+        require_shape(self.amplitude, (3,), "TravellingGust(amplitude=...)")
+        require_shape(self.direction, (3,), "TravellingGust(direction=...)")
         for name in ("length", "speed", "start"):
-            _require_shape(getattr(self, name), (), f"TravellingGust({name}=...)")
-        _require_positive(self.length, "TravellingGust(length=...) (m)")
-        direction = _concrete(self.direction)
+            require_shape(getattr(self, name), (), f"TravellingGust({name}=...)")
+        require_positive(self.length, "TravellingGust(length=...) (m)")
+        direction = concrete(self.direction)
         if direction is not None and not np.all(np.linalg.norm(direction, axis=-1) > 0):
             raise ValueError("TravellingGust(direction=...) must be a non-zero 3-vector.")
 

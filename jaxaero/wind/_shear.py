@@ -7,41 +7,12 @@ the navigation frame's origin, i.e. above sea level on a flat Earth).
 import math
 
 import equinox as eqx
-import jax
 import jax.numpy as jnp
 import numpy as np
 
+from .._checks import concrete, require_positive, require_shape
 from .._custom_types import Scalar, Vec3, VecLike
 from ._base import AbstractWindField
-
-
-def _concrete(value) -> "np.ndarray | None":
-    """``value`` as a NumPy array if it is concrete, ``None`` under a JAX trace."""
-    try:
-        return np.asarray(value)
-    except (jax.errors.TracerArrayConversionError, jax.errors.ConcretizationTypeError):
-        return None
-
-
-def _require_positive(value, what: str) -> None:
-    """Trace-time check: raise ``ValueError`` if a concrete ``value`` is not > 0.
-
-    Skipped (silently) when ``value`` is traced, so construction stays traceable
-    under ``jit`` / ``vmap``.
-    """
-    arr = _concrete(value)
-    if arr is not None and not np.all(arr > 0):
-        raise ValueError(f"{what} must be > 0; got {arr}.")
-
-
-def _require_shape(value, shape: tuple[int, ...], what: str) -> None:
-    """Raise ``ValueError`` unless ``value`` has exactly ``shape`` (one field, not a batch).
-
-    Batches are built with ``jaxaero.wind.stack`` or ``eqx.filter_vmap``, which
-    see (or skip) the per-field shapes.
-    """
-    if jnp.shape(value) != shape:
-        raise ValueError(f"{what} must have shape {shape}; got shape {jnp.shape(value)}.")
 
 
 class LinearShear(AbstractWindField):
@@ -68,9 +39,9 @@ class LinearShear(AbstractWindField):
     reference_altitude: Scalar = eqx.field(converter=jnp.asarray, default=0.0)
 
     def __check_init__(self):
-        _require_shape(self.wind_at_reference, (3,), "LinearShear(wind_at_reference=...)")
-        _require_shape(self.gradient, (3,), "LinearShear(gradient=...)")
-        _require_shape(self.reference_altitude, (), "LinearShear(reference_altitude=...)")
+        require_shape(self.wind_at_reference, (3,), "LinearShear(wind_at_reference=...)")
+        require_shape(self.gradient, (3,), "LinearShear(gradient=...)")
+        require_shape(self.reference_altitude, (), "LinearShear(reference_altitude=...)")
 
     def __call__(self, position_n: Vec3, t: Scalar) -> Vec3:
         altitude = -position_n[2]
@@ -117,11 +88,11 @@ class LogShear(AbstractWindField):
     roughness_length: Scalar = eqx.field(converter=jnp.asarray, default=0.04572)
 
     def __check_init__(self):
-        _require_shape(self.wind_at_reference, (3,), "LogShear(wind_at_reference=...)")
-        _require_shape(self.reference_altitude, (), "LogShear(reference_altitude=...)")
-        _require_shape(self.roughness_length, (), "LogShear(roughness_length=...)")
-        _require_positive(self.roughness_length, "LogShear(roughness_length=...) (m)")
-        h_ref, z0 = _concrete(self.reference_altitude), _concrete(self.roughness_length)
+        require_shape(self.wind_at_reference, (3,), "LogShear(wind_at_reference=...)")
+        require_shape(self.reference_altitude, (), "LogShear(reference_altitude=...)")
+        require_shape(self.roughness_length, (), "LogShear(roughness_length=...)")
+        require_positive(self.roughness_length, "LogShear(roughness_length=...) (m)")
+        h_ref, z0 = concrete(self.reference_altitude), concrete(self.roughness_length)
         if h_ref is not None and z0 is not None and not np.all(h_ref > _E * z0):
             raise ValueError(
                 "LogShear(reference_altitude=...) must be above e * roughness_length (the "

@@ -21,11 +21,11 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from .._checks import concrete, require_positive, require_shape
 from .._custom_types import Array, Mat3, Scalar, Vec3
 from .._deprecation import deprecated
 from .._frames import cross3, dot3, matvec3, sincos
 from ._base import AbstractWindField
-from ._shear import _concrete, _require_positive, _require_shape
 
 SPECTRA = ("von_karman", "dryden")
 
@@ -110,11 +110,11 @@ def mil_spec_turbulence(intensity: str, altitude) -> tuple[Array, Array]:
             f"got {intensity!r}."
         )
     altitude = jnp.asarray(altitude)
-    concrete = _concrete(altitude)
-    if concrete is not None and not np.all(concrete >= _MIL_MIN_ALTITUDE - 1e-9):
+    value = concrete(altitude)
+    if value is not None and not np.all(value >= _MIL_MIN_ALTITUDE - 1e-9):
         raise ValueError(
             "mil_spec_turbulence covers the medium/high-altitude model only (altitude >= "
-            f"2000 ft = 609.6 m); got altitude={concrete} m."
+            f"2000 ft = 609.6 m); got altitude={value} m."
         )
     table = jnp.asarray(_MIL_SIGMA_FT_S[intensity], dtype=jnp.result_type(altitude, float))
     alt_ft = jnp.asarray(_MIL_ALTITUDE_FT, dtype=table.dtype)
@@ -262,11 +262,11 @@ class FrozenTurbulence(AbstractWindField):
         self.sigma = jnp.asarray(sigma)
         self.length_scale = jnp.asarray(length_scale)
         self.advection_n = jnp.asarray(advection_n)
-        _require_shape(self.sigma, (), "FrozenTurbulence(sigma=...)")
-        _require_shape(self.length_scale, (), "FrozenTurbulence(length_scale=...)")
-        _require_shape(self.advection_n, (3,), "FrozenTurbulence(advection_n=...)")
-        _require_positive(self.sigma, "FrozenTurbulence(sigma=...) (m/s)")
-        _require_positive(self.length_scale, "FrozenTurbulence(length_scale=...) (m)")
+        require_shape(self.sigma, (), "FrozenTurbulence(sigma=...)")
+        require_shape(self.length_scale, (), "FrozenTurbulence(length_scale=...)")
+        require_shape(self.advection_n, (3,), "FrozenTurbulence(advection_n=...)")
+        require_positive(self.sigma, "FrozenTurbulence(sigma=...) (m/s)")
+        require_positive(self.length_scale, "FrozenTurbulence(length_scale=...) (m)")
         self.spectrum = spectrum
         self.kappa_range = (kappa_min, kappa_max)
 
