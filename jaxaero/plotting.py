@@ -24,114 +24,19 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ._simulate import Trajectory
+from ._sweep import dispersion_ellipse as dispersion_ellipse
+from ._sweep import rank_sensitivities as rank_sensitivities
+from ._sweep import success_mask, sweep_dataset
+
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
 # matplotlib is imported where a figure is drawn, so that importing jaxaero (and using the
-# pure helpers below) does not load it.
+# statistics, from jaxaero._sweep) does not load it.
 
 _DPI = 100
 _PATHS = ("path_north", "path_east", "path_down")
-
-
-# ---------------------------------------------------------------------------------------------
-# Pure helpers
-
-
-def dispersion_ellipse(points, confidence: float = 0.95) -> tuple[np.ndarray, np.ndarray, float]:
-    """The ellipse expected to contain a fraction ``confidence`` of 2-D Gaussian points.
-
-    With sample mean ``m`` and sample covariance ``C = Σ λᵢ vᵢ vᵢᵀ`` (``λ₁ ≥ λ₂``),
-    the ellipse ``(x − m)ᵀ C⁻¹ (x − m) = r²`` holds probability ``p`` of the fitted
-    Gaussian when ``r²`` is the ``p`` quantile of the chi-square distribution with
-    2 degrees of freedom, ``r² = −2 ln(1 − p)``. Its semi-axes are ``r √λᵢ``
-    along ``vᵢ``.
-
-    **Arguments:**
-
-    - ``points``: shape (n, 2), n ≥ 3, finite.
-    - ``confidence``: the probability ``p``, 0 < p < 1.
-
-    **Returns:** ``(center, semi_axes, angle)``: the mean (2,), the semi-axes
-    (major, minor) (2,), and the angle of the major axis in rad, measured from
-    the first coordinate axis towards the second, in (−π/2, π/2].
-    """
-    points = np.asarray(points, dtype=float)
-    if points.ndim != 2 or points.shape[1] != 2:
-        raise ValueError(f"dispersion_ellipse: points must have shape (n, 2); got {points.shape}.")
-    if points.shape[0] < 3:
-        raise ValueError(
-            f"dispersion_ellipse: need at least 3 points to fit an ellipse; got {points.shape[0]}."
-        )
-    if not np.all(np.isfinite(points)):
-        raise ValueError(
-            "dispersion_ellipse: points contain NaN or inf; drop failed samples first."
-        )
-    confidence = float(confidence)
-    if not 0.0 < confidence < 1.0:
-        raise ValueError(
-            f"dispersion_ellipse: confidence must be strictly between 0 and 1; got {confidence}."
-        )
-    center = points.mean(axis=0)
-    eigenvalues, eigenvectors = np.linalg.eigh(np.cov(points, rowvar=False))
-    eigenvalues = np.clip(eigenvalues[::-1], 0.0, None)  # major first
-    major = eigenvectors[:, -1]
-    radius_squared = -2.0 * math.log1p(-confidence)
-    semi_axes = np.sqrt(radius_squared * eigenvalues)
-    angle = math.atan2(major[1], major[0])
-    if angle <= -math.pi / 2:
-        angle += math.pi
-    elif angle > math.pi / 2:
-        angle -= math.pi
-    return center, semi_axes, angle
-
-
-def rank_sensitivities(ds) -> dict[str, list[tuple[str, float]]]:
-    """Rank the sampled parameters by their effect on each outcome.
-
-    The effect of parameter ``j`` on outcome ``k`` is the mean over the
-    successful samples of ``|∂ outcome_k / ∂ parameter_j| · σ_j``, where ``σ_j``
-    is ``ds["parameter_scale"]``: the change of the outcome per standard
-    deviation of the parameter, in the outcome's units. Fixed parameters
-    (``σ_j = 0``) are left out: they cause no dispersion.
-
-    **Arguments:**
-
-    - ``ds``: a sweep dataset (or ``SweepResult``) with ``sensitivity`` (dims ``sample``,
-      ``outcome``, ``parameter``) and ``parameter_scale`` (dims ``parameter``).
-
-    **Returns:** ``{outcome: [(parameter, effect), ...]}``, each list sorted
-    by decreasing effect (ties by name; a NaN effect, from a NaN sensitivity of
-    a successful sample, ranks last rather than being averaged away).
-    """
-    ds = _as_dataset(ds, "rank_sensitivities")
-    for name in ("sensitivity", "parameter_scale"):
-        if name not in ds:
-            raise ValueError(
-                f"rank_sensitivities: the dataset has no {name!r} variable; run the sweep with "
-                "sensitivities enabled."
-            )
-    success = _success(ds, "rank_sensitivities")
-    if not np.any(success):
-        raise ValueError("rank_sensitivities: no sample succeeded, so there is nothing to rank.")
-    scale = ds["parameter_scale"]
-    sampled = scale > 0
-    effect = (
-        (abs(ds["sensitivity"]) * scale)
-        .isel(sample=np.flatnonzero(success), parameter=np.flatnonzero(sampled.values))
-        .mean("sample", skipna=False)
-        .transpose("outcome", "parameter")
-    )
-    parameters = [str(p) for p in effect["parameter"].values]
-    ranking = {}
-    for outcome, row in zip(effect["outcome"].values, effect.values, strict=True):
-        pairs = [(p, float(v)) for p, v in zip(parameters, row, strict=True)]
-        ranking[str(outcome)] = sorted(pairs, key=lambda pv: (-_nan_last(pv[1]), pv[0]))
-    return ranking
-
-
-def _nan_last(value: float) -> float:
-    return -math.inf if math.isnan(value) else value
 
 
 # ---------------------------------------------------------------------------------------------
@@ -186,7 +91,7 @@ def plot_sweep(
 
     **Returns:** the paths written, in the order above.
     """
-    ds = _as_dataset(ds, "plot_sweep")
+    ds = sweep_dataset(ds, "plot_sweep")
     if int(max_paths) < 1:
         raise ValueError(f"plot_sweep: max_paths must be at least 1; got {max_paths}.")
     if not 0.0 < float(confidence) < 1.0:
@@ -198,7 +103,7 @@ def plot_sweep(
             "plot_sweep: footprint must be two outcome names such as "
             f"('final_north', 'final_east'), or None; got {footprint!r}."
         )
-    success = _success(ds, "plot_sweep")
+    success = success_mask(ds, "plot_sweep")
     outcomes = _names(ds, "outcomes", "outcome")
     out_dir = Path(out_dir)
 
@@ -370,8 +275,6 @@ def plot_trajectory(trajectory, path, *, title: str | None = None, overwrite: bo
 
     **Returns:** the list of paths written.
     """
-    from ._simulate import Trajectory  # the plots need no JAX unless a trajectory is given
-
     if not isinstance(trajectory, Trajectory):
         raise ValueError(
             "plot_trajectory: trajectory must be a jaxaero.Trajectory (from jaxaero.simulate); "
@@ -415,7 +318,7 @@ def _numpy_flight(trajectory, index) -> dict:
 
     names = (
         "ts",
-        "position_ned",
+        "position_n",
         "altitude",
         "airspeed",
         "alpha",
@@ -454,7 +357,7 @@ def _flight_figure(flight, title) -> "Figure":
     fig = Figure(figsize=(17, 2.4 * max(nrows, 3)), layout="constrained")
     grid = fig.add_gridspec(nrows, 3, width_ratios=(1.4, 1.0, 1.0), wspace=0.08)
     ax3d = fig.add_subplot(grid[:, 0], projection="3d")
-    ned = flight["position_ned"]
+    ned = flight["position_n"]
     ax3d.plot(ned[:, 1], ned[:, 0], flight["altitude"], color="tab:blue")
     ax3d.scatter(ned[:1, 1], ned[:1, 0], flight["altitude"][:1], color="tab:green", label="start")
     _spread_3d_limits(ax3d, ned[:, 1], ned[:, 0], flight["altitude"])
@@ -481,34 +384,6 @@ def _flight_figure(flight, title) -> "Figure":
 
 # ---------------------------------------------------------------------------------------------
 # Shared
-
-
-def _as_dataset(ds, caller):
-    """The sweep's ``xarray.Dataset``, from itself or from a ``SweepResult`` (``.dataset``)."""
-    import xarray as xr
-
-    if not isinstance(ds, xr.Dataset):
-        ds = getattr(ds, "dataset", ds)
-    if not isinstance(ds, xr.Dataset):
-        raise ValueError(
-            f"{caller}: expected the xarray.Dataset of a sweep (or the SweepResult of "
-            f"jaxaero.sweep.sweep); got {type(ds).__name__}."
-        )
-    if "sample" not in ds.dims:
-        raise ValueError(f"{caller}: the dataset has no 'sample' dimension; is it a sweep result?")
-    return ds
-
-
-def _success(ds, caller) -> np.ndarray:
-    """Boolean per sample, from ``success`` or else ``result == 0``."""
-    if "success" in ds:
-        return np.asarray(ds["success"].values).astype(bool)
-    if "result" in ds:
-        return np.asarray(ds["result"].values) == 0
-    raise ValueError(
-        f"{caller}: the dataset has neither 'success' nor 'result', so failed samples cannot be "
-        "told apart; add one (success: 1 per succeeded sample, 0 otherwise)."
-    )
 
 
 def _names(ds, attr, coord) -> list[str]:

@@ -41,7 +41,7 @@ def case():
     )
 
     def y0(w):
-        return model.initial_state(position_ned=(0.0, 0.0, -1000.0), airspeed=80.0, wind=w)
+        return model.initial_state(position_n=(0.0, 0.0, -1000.0), airspeed=80.0, wind=w)
 
     return model, y0, wind, kwargs
 

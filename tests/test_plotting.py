@@ -271,8 +271,10 @@ def test_plotting_leaves_matplotlib_global_state_alone(tmp_path):
 @pytest.fixture(scope="module")
 def flight():
     model = ja.PointMassQuaternion(ja.aircraft.aerobatic())
-    y0 = model.initial_state(position_ned=(0.0, 0.0, -1000.0), airspeed=90.0)
-    controls = ja.controls.Constant(ja.PointMassInputs(alpha=0.1, roll_rate=0.5, throttle=1.0))
+    y0 = model.initial_state(position_n=(0.0, 0.0, -1000.0), airspeed=90.0)
+    controls = ja.controls.ConstantInputs(
+        ja.PointMassInputs(alpha=0.1, roll_rate=0.5, throttle=1.0)
+    )
     return ja.simulate(model, y0, t1=2.0, ts=jnp.linspace(0.0, 2.0, 41), controls=controls)
 
 
@@ -291,18 +293,22 @@ def test_plot_trajectory_of_a_real_flight(flight, flight_png):
     with pytest.raises(ValueError, match=r"ending in \.png"):
         plot_trajectory(flight, flight_png.with_suffix(".pdf"))
     with pytest.raises(ValueError, match="jaxaero.Trajectory"):
-        plot_trajectory(flight.position_ned, flight_png, overwrite=True)
+        plot_trajectory(flight.position_n, flight_png, overwrite=True)
 
 
 def test_plot_trajectory_batch_and_six_dof_panels(flight, flight_png, tmp_path):
     """A batch of two (the second failed half-way: inf samples) and 6-DoF fields filled in."""
     n = flight.ts.shape[0]
     rates = jnp.stack([jnp.full(n, 0.1), jnp.zeros(n), jnp.linspace(0.0, 0.2, n)], axis=1)
-    six_dof_like = dataclasses.replace(flight, body_rates=rates, euler=0.5 * rates)
+    outputs = dataclasses.replace(flight.outputs, body_rates=rates, euler=0.5 * rates)
+    six_dof_like = dataclasses.replace(flight, outputs=outputs)
     failed = dataclasses.replace(
         six_dof_like,
-        airspeed=flight.airspeed.at[n // 2 :].set(jnp.inf),
-        position_ned=flight.position_ned.at[n // 2 :].set(jnp.inf),
+        outputs=dataclasses.replace(
+            outputs,
+            airspeed=flight.airspeed.at[n // 2 :].set(jnp.inf),
+            position_n=flight.position_n.at[n // 2 :].set(jnp.inf),
+        ),
         result=diffrax.RESULTS.max_steps_reached,
     )
     batch = jax.tree.map(lambda *xs: jnp.stack(xs), six_dof_like, failed)

@@ -17,7 +17,7 @@ from sweep_case import case
 
 import jaxaero as ja
 from jaxaero import sampling as s
-from jaxaero._sweep import _Store
+from jaxaero._sweep._store import Store
 
 
 @pytest.fixture(scope="module")
@@ -99,11 +99,11 @@ def test_outcomes_match_a_direct_simulation(written, sweep_case):
     ds = written.dataset
     np.testing.assert_allclose(
         [ds["final_north"][i], ds["final_east"][i], ds["final_down"][i]],
-        tr.position_ned[-1],
+        tr.position_n[-1],
         rtol=1e-10,
     )
     np.testing.assert_allclose(ds["max_load_factor"][i], jnp.max(tr.load_factor), rtol=1e-10)
-    np.testing.assert_allclose(ds["path_north"][i], tr.position_ned[:, 0], rtol=1e-10)
+    np.testing.assert_allclose(ds["path_north"][i], tr.position_n[:, 0], rtol=1e-10)
 
 
 def test_statistics(written):
@@ -145,14 +145,14 @@ def test_disk_full_keeps_finished_chunks(sweep_case, written, tmp_path, monkeypa
     """A write that fails with ENOSPC: earlier chunks stay readable; resume completes the run."""
     model, y0, wind, kw = sweep_case
     out = tmp_path / "full.nc"
-    real = _Store.write_chunk
+    real = Store.write_chunk
 
     def failing(self, index, ds):
         if index == 2:
             raise OSError(errno.ENOSPC, "No space left on device")
         real(self, index, ds)
 
-    monkeypatch.setattr(_Store, "write_chunk", failing)
+    monkeypatch.setattr(Store, "write_chunk", failing)
     with pytest.raises(RuntimeError, match="disk is full.*2 of 3 chunks"):
         ja.sweep(model, y0, wind, out=out, **kw)
     assert not out.exists()
@@ -164,7 +164,7 @@ def test_disk_full_keeps_finished_chunks(sweep_case, written, tmp_path, monkeypa
         assert xr.load_dataset(c).sizes["sample"] == 4
     with pytest.raises(FileExistsError, match="resume"):
         ja.sweep(model, y0, wind, out=out, **kw)
-    monkeypatch.setattr(_Store, "write_chunk", real)
+    monkeypatch.setattr(Store, "write_chunk", real)
     resumed = ja.sweep(model, y0, wind, out=out, resume=True, **kw)
     _data_equal(resumed.dataset, written.dataset)
 
@@ -215,7 +215,7 @@ def test_sensitivities_equal_finite_differences(sweep_case):
         field = wind.field(p, field_key)
         tr = ja.simulate(model, y0(field), t1=kw["t1"], wind=field, controls=kw["controls"],
                          ts=kw["ts"], **tight)  # fmt: skip
-        return np.asarray(tr.position_ned[-1])
+        return np.asarray(tr.position_n[-1])
 
     scales = wind.scales()
     for name in ["wind_speed", "gust_amplitude", "turbulence_sigma"]:
@@ -309,7 +309,7 @@ def test_stepsize_controller_is_forwarded(sweep_case):
         ds = r.dataset
         np.testing.assert_allclose(
             [ds["final_north"][i], ds["final_east"][i], ds["final_down"][i]],
-            tr.position_ned[-1],
+            tr.position_n[-1],
             rtol=1e-9,
         )
         np.testing.assert_allclose(ds["min_altitude"][i], jnp.min(tr.altitude), rtol=1e-9)

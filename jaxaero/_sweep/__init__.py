@@ -1,0 +1,10 @@
+from ._driver import sweep as sweep
+from ._outcomes import OUTCOMES as OUTCOMES
+from ._outcomes import gate_miss as gate_miss
+from ._result import SweepResult as SweepResult
+from ._result import dispersion_ellipse as dispersion_ellipse
+from ._result import rank_sensitivities as rank_sensitivities
+from ._result import success_mask as success_mask
+from ._result import sweep_dataset as sweep_dataset
+from ._result_codes import result_code as result_code
+from ._result_codes import result_name as result_name

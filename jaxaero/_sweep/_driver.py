@@ -1,0 +1,436 @@
+"""``sweep``: fly one maneuver through many sampled wind fields, in chunks, to a file.
+
+A sweep is planned (settings checked, the flight and the file's manifest built), run
+(the chunks not yet on disk flown over every device, each written as it finishes) and
+gathered (the chunks joined into one dataset or file).
+"""
+
+import contextlib
+import dataclasses
+import math
+import sys
+from collections.abc import Callable, Mapping
+from pathlib import Path
+
+import diffrax
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ..models import AbstractModel
+from ..sampling import WindDistribution
+from ._flight import (
+    Flight,
+    broadcast,
+    chunk_inputs,
+    outcome_sizes,
+    run_chunk,
+    sample_sharding,
+    state_dtype,
+    to_host,
+)
+from ._outcomes import component_names, resolve_outcomes
+from ._result import SweepResult
+from ._store import Store, chunk_dataset, disk_error, file_attrs, manifest
+
+_EXAMPLES = {
+    "solver": "diffrax.Tsit5()",
+    "stepsize_controller": "diffrax.PIDController(rtol=1e-6, atol=1e-6, safety=0.8)",
+    "adjoint": "diffrax.ForwardMode()",
+}
+
+
+def sweep(
+    model: AbstractModel,
+    y0,
+    wind: WindDistribution,
+    *,
+    n: int,
+    t1: float,
+    key=0,
+    controls=None,
+    outcomes=None,
+    t0: float = 0.0,
+    ts=None,
+    save_paths: bool = False,
+    sensitivities: bool = False,
+    chunk_size: int = 1000,
+    out=None,
+    overwrite: bool = False,
+    resume: bool = False,
+    progress: bool | None = None,
+    callback: Callable[[int, int, int], None] | None = None,
+    solver: diffrax.AbstractSolver | None = None,
+    rtol: float = 1e-6,
+    atol: float = 1e-6,
+    max_steps: int = 16384,
+    stepsize_controller: diffrax.AbstractStepSizeController | None = None,
+    dt0: float | None = None,
+    adjoint: diffrax.AbstractAdjoint | None = None,
+    devices=None,
+    config: Mapping | None = None,
+) -> SweepResult:
+    """Fly ``model`` through ``n`` wind fields sampled from ``wind``; reduce each to outcomes.
+
+    Each chunk of flights is sharded over every JAX device (across processes too, after
+    ``jax.distributed.initialize``) and written to ``out`` as it finishes, so memory
+    stays bounded for any ``n`` and a killed sweep resumes from what it wrote.
+
+    **Arguments:**
+
+    - ``model``: a jaxaero model (``PointMassQuaternion``, ``SixDofSequential``, …).
+    - ``y0``: the initial state, or a function ``wind_field -> state`` (e.g.
+      ``lambda w: model.initial_state(airspeed=90.0, wind=w)``, so that the start is
+      air-relative in each sampled wind).
+    - ``wind``: a ``jaxaero.sampling.WindDistribution``.
+    - ``n``: number of samples (≥ 1). ``t1``, ``t0``: flight time span, s.
+    - ``key``: integer seed or ``jax.random.PRNGKey``. Sample *i* depends only on
+      ``(key, i)``, so the result does not depend on ``chunk_size`` or on the devices.
+    - ``controls``: as for ``simulate`` (schedule, autopilot, constant inputs).
+    - ``outcomes``: built-in names (``OUTCOMES``: ``"final_position"``,
+      ``"min_altitude"``, ``"max_load_factor"``, …) and/or ``(name, fn)`` pairs or a
+      dict ``name -> fn(trajectory)`` returning a scalar or a vector (flattened to
+      ``name_0``, ``name_1``, …). Default: final position, minimum altitude,
+      maximum load factor. Outcomes of a failed flight are NaN.
+    - ``ts``: save times (default 201 points over ``[t0, t1]``); extrema and the
+      saved paths use them.
+    - ``save_paths``: also keep each flight's position at ``ts``.
+    - ``sensitivities``: also compute, per sample, the Jacobian of the outcomes
+      with respect to the wind parameters (``jax.jacfwd`` through the solver with
+      ``diffrax.ForwardMode``; costs roughly one extra flight per parameter).
+    - ``chunk_size``: samples flown at once (rounded up to a multiple of the number of
+      devices); memory is bounded by it, not by ``n`` (plus at most 256 MB of finished
+      chunks' results kept for the final gather, so that it need not read them back).
+    - ``out``: NetCDF path to write (default: keep in memory). Refuses to replace an
+      existing file unless ``overwrite``; ``resume`` continues an interrupted sweep
+      from ``out.partial`` (or returns ``out`` if it is complete), after checking that
+      the settings match.
+    - ``progress``: show a progress bar (default: when stderr is a terminal).
+    - ``callback(chunk_index, samples_done, n)``: called after each finished chunk.
+    - ``solver``, ``rtol``, ``atol``, ``max_steps``, ``stepsize_controller``, ``dt0``,
+      ``adjoint``: passed to ``simulate`` unchanged (e.g.
+      ``stepsize_controller=diffrax.PIDController(rtol=1e-3, atol=1e-3, safety=0.8)``, or
+      ``diffrax.ConstantStepSize()`` with ``dt0`` for fixed steps). With
+      ``sensitivities`` the adjoint is ``diffrax.ForwardMode()`` (the default then; no
+      other works). They are part of the settings a resumed sweep must match.
+    - ``devices``: devices to shard each chunk over (default ``jax.devices()``: all
+      devices of all processes). With several processes every process must call
+      ``sweep`` with the same arguments; process 0 writes ``out``.
+    - ``config``: a JSON-serialisable description stored in the file and checked on
+      resume (the command line stores its whole TOML configuration here).
+
+    **Returns:** a ``SweepResult`` (``.dataset``, ``.summary()``, statistics).
+    """
+    _check_sweep(model, wind, n, chunk_size, t0, t1, overwrite, resume)
+    _check_simulate_options(solver, stepsize_controller, adjoint, dt0, sensitivities)
+    key, seed = _key_and_seed(key)
+    outcome_fns = resolve_outcomes(outcomes)
+    devices = list(jax.devices() if devices is None else devices)
+    dtype = state_dtype(y0, wind, key)
+    ts = jnp.linspace(t0, t1, 201, dtype=dtype) if ts is None else jnp.asarray(ts, dtype)
+    flight = Flight(
+        model=model,
+        y0=y0,
+        wind=wind,
+        controls=controls,
+        outcome_fns=outcome_fns,
+        ts=tuple(float(x) for x in np.asarray(ts)),
+        t0=float(t0),
+        t1=float(t1),
+        dtype=jnp.dtype(dtype),
+        solver=diffrax.Tsit5() if solver is None else solver,
+        stepsize_controller=stepsize_controller,
+        adjoint=diffrax.ForwardMode() if sensitivities and adjoint is None else adjoint,
+        rtol=float(rtol),
+        atol=float(atol),
+        dt0=None if dt0 is None else float(dt0),
+        max_steps=int(max_steps),
+        save_paths=bool(save_paths),
+        sensitivities=bool(sensitivities),
+    )
+    plan = _plan(
+        flight,
+        np.asarray(ts),
+        n=int(n),
+        key=key,
+        seed=seed,
+        chunk_size=chunk_size,
+        num_devices=len(devices),
+        config=config,
+    )
+    store = None
+    if out is not None:
+        store = Store(Path(out), plan.manifest, overwrite=overwrite, resume=resume)
+    done = _chunks_done(store, plan.num_chunks)
+    if done is None:
+        return SweepResult.open(store.out) if _writer() else SweepResult(None, store.out)
+    show = (progress if progress is not None else sys.stderr.isatty()) and _writer()
+    kept = _run(plan, store, done, sharding=sample_sharding(devices), show=show, callback=callback)
+    return _gather(plan, store, kept)
+
+
+def _writer() -> bool:
+    """Whether this process writes the results (process 0)."""
+    return jax.process_index() == 0
+
+
+# --------------------------------------------------------------------------------------
+# Plan
+
+
+def _check_sweep(model, wind, n, chunk_size, t0, t1, overwrite, resume):
+    """Raise ``ValueError`` for arguments ``sweep`` cannot run with, saying what to pass."""
+    if not isinstance(model, AbstractModel):
+        raise ValueError(
+            f"sweep(model, ...): model must be a jaxaero model; got {type(model).__name__}."
+        )
+    if not isinstance(wind, WindDistribution):
+        raise ValueError(
+            "sweep(..., wind): wind must be a jaxaero.sampling.WindDistribution; got "
+            f"{type(wind).__name__}."
+        )
+    if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 1:
+        raise ValueError(f"sweep(n=...): the number of samples must be an integer ≥ 1; got {n!r}.")
+    if (
+        isinstance(chunk_size, bool)
+        or not isinstance(chunk_size, int | np.integer)
+        or chunk_size < 1
+    ):
+        raise ValueError(f"sweep(chunk_size=...): must be an integer ≥ 1; got {chunk_size!r}.")
+    if not float(t1) > float(t0):
+        raise ValueError(f"sweep: t1 must be greater than t0; got t0={t0}, t1={t1}.")
+    if overwrite and resume:
+        raise ValueError("sweep: choose overwrite=True or resume=True, not both.")
+
+
+def _check_simulate_options(solver, stepsize_controller, adjoint, dt0, sensitivities):
+    """Raise ``ValueError`` for options ``simulate`` would not take, saying what to pass."""
+    for name, value, kind in (
+        ("solver", solver, diffrax.AbstractSolver),
+        ("stepsize_controller", stepsize_controller, diffrax.AbstractStepSizeController),
+        ("adjoint", adjoint, diffrax.AbstractAdjoint),
+    ):
+        if value is not None and not isinstance(value, kind):
+            raise ValueError(
+                f"sweep({name}=...): must be a diffrax.{kind.__name__} (e.g. "
+                f"{_EXAMPLES[name]}) or None for simulate's default; got {type(value).__name__}."
+            )
+    if dt0 is not None and not float(dt0) > 0:
+        raise ValueError(f"sweep(dt0=...): the initial (or fixed) step must be > 0 s; got {dt0!r}.")
+    if sensitivities and adjoint is not None and not isinstance(adjoint, diffrax.ForwardMode):
+        raise ValueError(
+            "sweep(sensitivities=True): the Jacobian is taken in forward mode, which needs "
+            "adjoint=diffrax.ForwardMode(); leave adjoint unset (that is the default then)."
+        )
+
+
+def _key_and_seed(key) -> tuple[jax.Array, int | None]:
+    """``sweep(key=...)`` as a raw ``uint32[2]`` key, and the seed when an integer was given."""
+    if isinstance(key, int | np.integer):
+        return jax.random.PRNGKey(int(key)), int(key)
+    key = jnp.asarray(key)
+    if jnp.issubdtype(key.dtype, jax.dtypes.prng_key):
+        key = jax.random.key_data(key)
+    if key.shape != (2,) or key.dtype != jnp.uint32:
+        raise ValueError(
+            "sweep(key=...): pass an integer seed or a key from jax.random.PRNGKey(seed); got "
+            f"an array of shape {key.shape} and dtype {key.dtype}."
+        )
+    return key, None
+
+
+@dataclasses.dataclass(frozen=True)
+class _Plan:
+    """A checked sweep: what to fly, in which chunks, and what the files record."""
+
+    flight: Flight
+    ts: np.ndarray
+    key: jax.Array
+    n: int
+    chunk_size: int
+    num_chunks: int
+    outcomes: list[str]
+    scales: dict[str, float]
+    manifest: dict
+    attrs: dict
+
+    def start(self, index: int) -> int:
+        """The first sample of chunk ``index``."""
+        return index * self.chunk_size
+
+    def count(self, index: int) -> int:
+        """The number of samples in chunk ``index`` (the last one may be short)."""
+        return min(self.chunk_size, self.n - self.start(index))
+
+
+def _plan(flight: Flight, ts, *, n, key, seed, chunk_size, num_devices, config) -> _Plan:
+    """Chunks of ``chunk_size`` rounded up to a multiple of ``num_devices``; outcome names."""
+    chunk = num_devices * math.ceil(min(int(chunk_size), n) / num_devices)
+    outcomes = component_names(
+        flight.outcome_fns, outcome_sizes(flight, key), parameters=flight.wind.names
+    )
+    record = manifest(
+        flight, n=n, chunk_size=chunk, key=key, seed=seed, outcomes=outcomes, config=config
+    )
+    return _Plan(
+        flight=flight,
+        ts=ts,
+        key=key,
+        n=n,
+        chunk_size=chunk,
+        num_chunks=math.ceil(n / chunk),
+        outcomes=outcomes,
+        scales={k: float(v) for k, v in flight.wind.scales().items()},
+        manifest=record,
+        attrs=file_attrs(record),
+    )
+
+
+# --------------------------------------------------------------------------------------
+# Run
+
+
+def _chunks_done(store: Store | None, num_chunks: int) -> np.ndarray | None:
+    """Which chunks are on disk already; ``None`` if the result file is complete.
+
+    Process 0 decides (the others may not see its disk) and tells the others; a refusal
+    (existing file, other settings) raises on every process.
+    """
+    status = np.zeros(num_chunks + 1, np.int32)
+    error = None
+    if _writer() and store is not None:
+        try:
+            state, done = store.prepare(num_chunks)
+            status[:-1] = done
+            status[-1] = 1 if state == "complete" else 0
+        except (FileExistsError, ValueError, OSError) as e:
+            error = e
+            status[-1] = -1
+    status = broadcast(status)
+    if status[-1] == -1:
+        raise (
+            error
+            if error is not None
+            else RuntimeError("sweep: process 0 refused to run the sweep (see its message).")
+        )
+    return None if status[-1] == 1 else status[:-1].astype(bool)
+
+
+def _run(
+    plan: _Plan, store: Store | None, done: np.ndarray, *, sharding, show: bool, callback
+) -> list:
+    """Fly the chunks not ``done``; each is written to ``store`` (or kept, returned) at once.
+
+    With one process, chunk i+1 is dispatched (JAX runs it asynchronously) before chunk i
+    is gathered and written, so the host's work overlaps the devices'. Only one chunk is
+    ever running (several programs with cross-device collectives in flight at once can
+    starve each other of XLA:CPU threads). With several processes the gather is itself a
+    collective, so chunks go strictly one at a time.
+    """
+    kept = []
+    bar = _progress_bar(plan.n, show)
+    bar.update(int(sum(plan.count(i) for i in range(plan.num_chunks) if done[i])))
+
+    def finish(index: int, outputs):
+        _write(plan, store, index, outputs, kept, int(done.sum()))
+        done[index] = True
+        bar.update(plan.count(index))
+        if callback is not None:
+            callback(index, plan.start(index) + plan.count(index), plan.n)
+
+    single = jax.process_count() == 1
+    pending = None
+    with contextlib.closing(bar):
+        for i in range(plan.num_chunks):
+            if done[i]:
+                continue
+            params, keys = chunk_inputs(
+                plan.flight.wind, plan.key, plan.start(i), plan.chunk_size, sharding
+            )
+            if pending is not None:
+                jax.block_until_ready(pending[1])
+            outputs = run_chunk(plan.flight, params, keys)
+            if pending is not None:
+                finish(*pending)
+            pending = (i, outputs)
+            if not single:
+                finish(*pending)
+                pending = None
+        if pending is not None:
+            finish(*pending)
+    return kept
+
+
+def _write(plan: _Plan, store: Store | None, index: int, outputs, kept: list, num_done: int):
+    """Bring one flown chunk to the host; process 0 writes it to ``store`` or keeps it.
+
+    A failed write raises on every process (so that none waits in a collective).
+    """
+    params, values, aux = jax.tree.map(to_host, outputs)
+    error = None
+    if _writer():
+        ds = chunk_dataset(
+            plan.start(index),
+            plan.count(index),
+            params,
+            values,
+            aux,
+            parameters=plan.flight.wind.names,
+            outcomes=plan.outcomes,
+            ts=plan.ts,
+            scales=plan.scales,
+            attrs=plan.attrs,
+        )
+        if store is None:
+            kept.append(ds)
+        else:
+            try:
+                store.write_chunk(index, ds)
+            except OSError as e:
+                error = disk_error(e, store.partial, num_done, plan.num_chunks)
+    if store is not None and jax.process_count() > 1:
+        failed = broadcast(np.asarray([error is not None], np.int32))[0]
+        if failed and error is None:
+            error = RuntimeError("sweep: process 0 could not write the results.")
+    if error is not None:
+        raise error
+
+
+class _NoBar:
+    def update(self, k):
+        pass
+
+    def close(self):
+        pass
+
+
+def _progress_bar(total: int, show: bool):
+    if not show:
+        return _NoBar()
+    from tqdm.auto import tqdm
+
+    return tqdm(total=total, unit="flight", desc="sweep", dynamic_ncols=True)
+
+
+# --------------------------------------------------------------------------------------
+# Gather
+
+
+def _gather(plan: _Plan, store: Store | None, kept: list) -> SweepResult:
+    """The result: the chunks kept in memory joined, or the chunk files joined into ``out``.
+
+    Only process 0 holds the data; the others get a ``SweepResult`` without a dataset.
+    """
+    if not _writer():
+        return SweepResult(None, None if store is None else store.out)
+    if store is None:
+        import xarray as xr
+
+        ds = xr.concat(kept, dim="sample", data_vars="minimal", coords="minimal")
+        ds.attrs.update(plan.attrs)
+        return SweepResult(ds)
+    try:
+        store.finish(plan.n, plan.num_chunks, plan.attrs)
+    except OSError as e:
+        raise disk_error(e, store.partial, plan.num_chunks, plan.num_chunks) from e
+    return SweepResult.open(store.out)

@@ -1,0 +1,254 @@
+"""A sweep's result, read from its dataset: ``SweepResult`` and the sweep statistics."""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from ._result_codes import result_name
+
+
+class SweepResult:
+    """The outcome of a ``sweep``: an ``xarray.Dataset`` plus statistics.
+
+    ``dataset`` has dimension ``sample`` (N) with one variable per wind parameter
+    and per outcome, ``result`` (diffrax result code, 0 = success) and
+    ``success``; optionally ``path_north/east/down`` (``sample``, ``time``) and
+    ``sensitivity`` (``sample``, ``outcome``, ``parameter``) with
+    ``parameter_scale``. Statistics use the successful samples only.
+    """
+
+    def __init__(self, dataset, path: Path | None = None):
+        self.dataset = dataset
+        self.path = path
+
+    @classmethod
+    def open(cls, path) -> SweepResult:
+        """Open a sweep result file (lazily; ``xarray.open_dataset``)."""
+        import xarray as xr
+
+        return cls(xr.open_dataset(path), Path(path))
+
+    @property
+    def parameters(self) -> list[str]:
+        """The wind parameters' names."""
+        return json.loads(self.dataset.attrs["parameters"])
+
+    @property
+    def outcomes(self) -> list[str]:
+        """The (scalar) outcomes' names."""
+        return json.loads(self.dataset.attrs["outcomes"])
+
+    @property
+    def success(self) -> np.ndarray:
+        """Per sample, whether its flight succeeded."""
+        return np.asarray(self.dataset["result"].values) == 0
+
+    def outcome_matrix(self, names: Sequence[str] | None = None, *, successful=True) -> np.ndarray:
+        """Outcomes as an array (samples, outcomes)."""
+        names = self.outcomes if names is None else list(names)
+        m = np.stack([np.asarray(self.dataset[n].values) for n in names], axis=-1)
+        return m[self.success] if successful else m
+
+    def failures(self) -> dict[str, int]:
+        """Number of failed samples per diffrax result name."""
+        codes, counts = np.unique(np.asarray(self.dataset["result"].values), return_counts=True)
+        return {result_name(c): int(k) for c, k in zip(codes, counts, strict=True) if c != 0}
+
+    def failed_samples(self) -> np.ndarray:
+        """Indices of the samples whose flight failed."""
+        return np.asarray(self.dataset["sample"].values)[~self.success]
+
+    def mean(self) -> dict[str, float]:
+        """Mean of each outcome."""
+        m = self.outcome_matrix()
+        return dict(zip(self.outcomes, np.mean(m, axis=0), strict=True))
+
+    def covariance(self, names: Sequence[str] | None = None) -> np.ndarray:
+        """Sample covariance of the outcomes ``names`` (default all)."""
+        return np.atleast_2d(np.cov(self.outcome_matrix(names), rowvar=False))
+
+    def percentiles(self, q=(1, 5, 50, 95, 99)) -> dict[str, np.ndarray]:
+        """The percentiles ``q`` of each outcome."""
+        m = self.outcome_matrix()
+        p = np.percentile(m, q, axis=0)
+        return {name: p[:, i] for i, name in enumerate(self.outcomes)}
+
+    def dispersion_ellipse(self, x="final_north", y="final_east", confidence=0.95):
+        """``(center, semi_axes (major, minor), angle of the major axis from x, rad)``.
+
+        The ellipse of the fitted 2-D Gaussian holding ``confidence`` of the mass
+        (``jaxaero.plotting.dispersion_ellipse``).
+        """
+        return dispersion_ellipse(self.outcome_matrix([x, y]), confidence)
+
+    def sensitivity_ranking(self) -> dict[str, list[tuple[str, float]]]:
+        """Per outcome, the parameters ranked by mean |d outcome / d parameter| × its std.
+
+        In outcome units per standard deviation of the parameter
+        (``jaxaero.plotting.rank_sensitivities``; fixed parameters are left out).
+        Empty if the sweep did not compute sensitivities.
+        """
+        if "sensitivity" not in self.dataset:
+            return {}
+        return rank_sensitivities(self.dataset)
+
+    def summary(self, top: int = 3) -> str:
+        """A text table: per outcome mean, std, percentiles; failures; top sensitivities."""
+        n = self.dataset.sizes["sample"]
+        ok = self.success
+        lines = [f"{n} flights, {int(ok.sum())} succeeded, {int((~ok).sum())} failed"]
+        for name, count in self.failures().items():
+            lines.append(f"  failed with {name}: {count}")
+        if ok.any():
+            m = self.outcome_matrix()
+            p = np.percentile(m, [1, 50, 99], axis=0)
+            header = (
+                f"{'outcome':>18s} {'mean':>11s} {'std':>10s} {'p1':>11s} {'median':>11s} "
+                f"{'p99':>11s}"
+            )
+            lines.append(header)
+            for i, name in enumerate(self.outcomes):
+                std = m[:, i].std(ddof=1) if len(m) > 1 else 0.0
+                lines.append(
+                    f"{name:>18s} {m[:, i].mean():11.3f} {std:10.3f}"
+                    f" {p[0, i]:11.3f} {p[1, i]:11.3f} {p[2, i]:11.3f}"
+                )
+        ranking = self.sensitivity_ranking()
+        if ranking:
+            lines.append("most sensitive wind parameters (outcome change per std of parameter):")
+            for name, ranked in ranking.items():
+                best = ", ".join(f"{p} {v:.3g}" for p, v in ranked[:top])
+                lines.append(f"{name:>18s}: {best}")
+        return "\n".join(lines)
+
+    def __repr__(self):
+        return f"SweepResult({self.dataset.sizes['sample']} samples, path={self.path})"
+
+
+def dispersion_ellipse(points, confidence: float = 0.95) -> tuple[np.ndarray, np.ndarray, float]:
+    """The ellipse expected to contain a fraction ``confidence`` of 2-D Gaussian points.
+
+    With sample mean ``m`` and sample covariance ``C = Σ λᵢ vᵢ vᵢᵀ`` (``λ₁ ≥ λ₂``),
+    the ellipse ``(x − m)ᵀ C⁻¹ (x − m) = r²`` holds probability ``p`` of the fitted
+    Gaussian when ``r²`` is the ``p`` quantile of the chi-square distribution with
+    2 degrees of freedom, ``r² = −2 ln(1 − p)``. Its semi-axes are ``r √λᵢ``
+    along ``vᵢ``.
+
+    **Arguments:**
+
+    - ``points``: shape (n, 2), n ≥ 3, finite.
+    - ``confidence``: the probability ``p``, 0 < p < 1.
+
+    **Returns:** ``(center, semi_axes, angle)``: the mean (2,), the semi-axes
+    (major, minor) (2,), and the angle of the major axis in rad, measured from
+    the first coordinate axis towards the second, in (−π/2, π/2].
+    """
+    points = np.asarray(points, dtype=float)
+    if points.ndim != 2 or points.shape[1] != 2:
+        raise ValueError(f"dispersion_ellipse: points must have shape (n, 2); got {points.shape}.")
+    if points.shape[0] < 3:
+        raise ValueError(
+            f"dispersion_ellipse: need at least 3 points to fit an ellipse; got {points.shape[0]}."
+        )
+    if not np.all(np.isfinite(points)):
+        raise ValueError(
+            "dispersion_ellipse: points contain NaN or inf; drop failed samples first."
+        )
+    confidence = float(confidence)
+    if not 0.0 < confidence < 1.0:
+        raise ValueError(
+            f"dispersion_ellipse: confidence must be strictly between 0 and 1; got {confidence}."
+        )
+    center = points.mean(axis=0)
+    eigenvalues, eigenvectors = np.linalg.eigh(np.cov(points, rowvar=False))
+    eigenvalues = np.clip(eigenvalues[::-1], 0.0, None)  # major first
+    major = eigenvectors[:, -1]
+    radius_squared = -2.0 * math.log1p(-confidence)
+    semi_axes = np.sqrt(radius_squared * eigenvalues)
+    angle = math.atan2(major[1], major[0])
+    if angle <= -math.pi / 2:
+        angle += math.pi
+    elif angle > math.pi / 2:
+        angle -= math.pi
+    return center, semi_axes, angle
+
+
+def rank_sensitivities(ds) -> dict[str, list[tuple[str, float]]]:
+    """Rank the sampled parameters by their effect on each outcome.
+
+    The effect of parameter ``j`` on outcome ``k`` is the mean over the
+    successful samples of ``|∂ outcome_k / ∂ parameter_j| · σ_j``, where ``σ_j``
+    is ``ds["parameter_scale"]``: the change of the outcome per standard
+    deviation of the parameter, in the outcome's units. Fixed parameters
+    (``σ_j = 0``) are left out: they cause no dispersion.
+
+    **Arguments:**
+
+    - ``ds``: a sweep dataset (or ``SweepResult``) with ``sensitivity`` (dims ``sample``,
+      ``outcome``, ``parameter``) and ``parameter_scale`` (dims ``parameter``).
+
+    **Returns:** ``{outcome: [(parameter, effect), ...]}``, each list sorted
+    by decreasing effect (ties by name; a NaN effect, from a NaN sensitivity of
+    a successful sample, ranks last rather than being averaged away).
+    """
+    ds = sweep_dataset(ds, "rank_sensitivities")
+    for name in ("sensitivity", "parameter_scale"):
+        if name not in ds:
+            raise ValueError(
+                f"rank_sensitivities: the dataset has no {name!r} variable; run the sweep with "
+                "sensitivities enabled."
+            )
+    success = success_mask(ds, "rank_sensitivities")
+    if not np.any(success):
+        raise ValueError("rank_sensitivities: no sample succeeded, so there is nothing to rank.")
+    scale = ds["parameter_scale"]
+    sampled = scale > 0
+    effect = (
+        (abs(ds["sensitivity"]) * scale)
+        .isel(sample=np.flatnonzero(success), parameter=np.flatnonzero(sampled.values))
+        .mean("sample", skipna=False)
+        .transpose("outcome", "parameter")
+    )
+    parameters = [str(p) for p in effect["parameter"].values]
+    ranking = {}
+    for outcome, row in zip(effect["outcome"].values, effect.values, strict=True):
+        pairs = [(p, float(v)) for p, v in zip(parameters, row, strict=True)]
+        ranking[str(outcome)] = sorted(pairs, key=lambda pv: (-_nan_last(pv[1]), pv[0]))
+    return ranking
+
+
+def _nan_last(value: float) -> float:
+    return -math.inf if math.isnan(value) else value
+
+
+def sweep_dataset(ds, caller: str):
+    """The sweep's ``xarray.Dataset``, from itself or from a ``SweepResult`` (``.dataset``)."""
+    import xarray as xr
+
+    if not isinstance(ds, xr.Dataset):
+        ds = getattr(ds, "dataset", ds)
+    if not isinstance(ds, xr.Dataset):
+        raise ValueError(
+            f"{caller}: expected the xarray.Dataset of a sweep (or the SweepResult of "
+            f"jaxaero.sweep); got {type(ds).__name__}."
+        )
+    if "sample" not in ds.dims:
+        raise ValueError(f"{caller}: the dataset has no 'sample' dimension; is it a sweep result?")
+    return ds
+
+
+def success_mask(ds, caller: str) -> np.ndarray:
+    """Boolean per sample, from ``success`` or else ``result == 0``."""
+    if "success" in ds:
+        return np.asarray(ds["success"].values).astype(bool)
+    if "result" in ds:
+        return np.asarray(ds["result"].values) == 0
+    raise ValueError(
+        f"{caller}: the dataset has neither 'success' nor 'result', so failed samples cannot be "
+        "told apart; add one (success: 1 per succeeded sample, 0 otherwise)."
+    )

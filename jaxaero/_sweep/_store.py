@@ -1,0 +1,373 @@
+"""A sweep on disk: the NetCDF result file, its chunk folder, manifest and resume.
+
+While a sweep runs, ``OUT.partial/`` holds one NetCDF file per finished chunk (each
+written to a temporary name and renamed, so a chunk file is either complete or absent)
+and a ``manifest.json`` of the settings; when every chunk is done they are gathered into
+``OUT`` (again written under a temporary name and renamed) and the folder is removed. A
+disk that fills up therefore never leaves a corrupted file: the chunks finished before it
+stay readable and ``resume=True`` carries on from them, once the settings match.
+"""
+
+import contextlib
+import dataclasses
+import datetime
+import errno
+import hashlib
+import importlib.metadata
+import json
+import math
+import os
+import shutil
+import tempfile
+from collections.abc import Iterator, Mapping, Sequence
+from pathlib import Path
+
+import diffrax
+import jax
+import numpy as np
+
+from ._flight import Flight
+from ._result_codes import codes_json
+
+_MANIFEST = "manifest.json"
+CACHE_BYTES = 256 * 2**20
+"""Chunk results kept in memory for the final gather, which need not read them back."""
+
+
+# --------------------------------------------------------------------------------------
+# What a sweep was made with
+
+
+def manifest(
+    flight: Flight,
+    *,
+    n: int,
+    chunk_size: int,
+    key,
+    seed: int | None,
+    outcomes: Sequence[str],
+    config: Mapping | None,
+) -> dict:
+    """The settings a resumed sweep must match (JSON), stored in the chunk folder and file."""
+    return {
+        "n": n,
+        "chunk_size": chunk_size,
+        "key": [int(x) for x in np.asarray(key)],
+        "seed": seed,
+        "parameters": list(flight.wind.names),
+        "outcomes": list(outcomes),
+        "wind": flight.wind.to_config(),
+        "t0": flight.t0,
+        "t1": flight.t1,
+        "num_times": len(flight.ts),
+        "save_paths": flight.save_paths,
+        "sensitivities": flight.sensitivities,
+        # simulate's options (stepsize_controller None: simulate's default PID controller
+        # with rtol, atol and the controls' breakpoints).
+        "solver": _setting(flight.solver),
+        "stepsize_controller": _setting(flight.stepsize_controller),
+        "dt0": flight.dt0,
+        "adjoint": _setting(
+            diffrax.RecursiveCheckpointAdjoint() if flight.adjoint is None else flight.adjoint
+        ),
+        "rtol": flight.rtol,
+        "atol": flight.atol,
+        "max_steps": flight.max_steps,
+        "config": json.loads(json.dumps(config, default=str)) if config is not None else None,
+    }
+
+
+def file_attrs(manifest: dict) -> dict:
+    """The global attributes of a result (and chunk) file."""
+    fingerprint = hashlib.sha256(json.dumps(manifest, sort_keys=True).encode()).hexdigest()
+    seed = manifest["seed"]
+    return {
+        "title": "jaxaero Monte Carlo sweep",
+        "jaxaero_version": importlib.metadata.version("jaxaero"),
+        "seed": -1 if seed is None else seed,
+        "key": json.dumps(manifest["key"]),
+        "n": manifest["n"],
+        "chunk_size": manifest["chunk_size"],
+        "parameters": json.dumps(manifest["parameters"]),
+        "outcomes": json.dumps(manifest["outcomes"]),
+        "config": json.dumps(manifest["config"]),
+        "wind": json.dumps(manifest["wind"]),
+        "manifest": json.dumps(manifest, sort_keys=True),
+        "fingerprint": fingerprint,
+        "created": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
+    }
+
+
+def _setting(x):
+    """A JSON description of a ``simulate`` option for the manifest: equal iff the option is.
+
+    Modules (solvers, step-size controllers, adjoints) by type and fields, arrays by value
+    (or a hash when large), functions by qualified name; non-finite floats as strings (so
+    that the description equals itself after a JSON round trip).
+    """
+    if isinstance(x, np.generic):
+        x = x.item()
+    if x is None or isinstance(x, bool | int | str):
+        return x
+    if isinstance(x, float):
+        return x if math.isfinite(x) else repr(x)
+    if isinstance(x, jax.Array | np.ndarray):
+        a = np.asarray(x)
+        value = (
+            [_setting(v) for v in a.ravel().tolist()]
+            if a.size <= 64
+            else hashlib.sha256(np.ascontiguousarray(a).tobytes()).hexdigest()
+        )
+        return {"dtype": str(a.dtype), "shape": list(a.shape), "value": value}
+    if isinstance(x, tuple | list):
+        return [_setting(v) for v in x]
+    if isinstance(x, Mapping):
+        return {str(k): _setting(v) for k, v in x.items()}
+    name = f"{type(x).__module__}.{type(x).__qualname__}"
+    if dataclasses.is_dataclass(x):
+        return {
+            "type": name,
+            **{f.name: _setting(getattr(x, f.name)) for f in dataclasses.fields(x)},
+        }
+    if callable(x):
+        return f"{getattr(x, '__module__', '')}.{getattr(x, '__qualname__', type(x).__qualname__)}"
+    return {"type": name}
+
+
+# --------------------------------------------------------------------------------------
+# A chunk as a dataset
+
+
+def chunk_dataset(
+    start: int,
+    count: int,
+    params: Mapping[str, np.ndarray],
+    values: np.ndarray,
+    aux: Mapping[str, np.ndarray],
+    *,
+    parameters: Sequence[str],
+    outcomes: Sequence[str],
+    ts: np.ndarray,
+    scales: Mapping[str, float],
+    attrs: dict,
+):
+    """The first ``count`` flights of a flown chunk (samples ``start, …``) as a dataset.
+
+    ``params`` maps each wind parameter to its values, ``values`` holds the outcomes
+    (sample, outcome); the saved paths and sensitivities are stored when ``aux`` has them.
+    """
+    import xarray as xr
+
+    data = {}
+    for name in parameters:
+        data[name] = ("sample", np.asarray(params[name])[:count])
+    for i, name in enumerate(outcomes):
+        data[name] = ("sample", np.asarray(values)[:count, i])
+    code = np.asarray(aux["result"])[:count].astype(np.int32)
+    data["result"] = (
+        "sample",
+        code,
+        {"description": "diffrax result code; 0 = successful", "codes": codes_json()},
+    )
+    data["success"] = ("sample", (code == 0).astype(np.int8))
+    data["num_steps"] = ("sample", np.asarray(aux["num_steps"])[:count].astype(np.int64))
+    coords = {
+        "sample": np.arange(start, start + count),
+        "parameter": list(parameters),
+        "outcome": list(outcomes),
+    }
+    if "path" in aux:
+        path = np.asarray(aux["path"])[:count]
+        coords["time"] = ("time", np.asarray(ts), {"units": "s"})
+        for i, comp in enumerate(("north", "east", "down")):
+            data[f"path_{comp}"] = (("sample", "time"), path[:, :, i], {"units": "m"})
+    if "sensitivity" in aux:
+        data["sensitivity"] = (
+            ("sample", "outcome", "parameter"),
+            np.asarray(aux["sensitivity"])[:count],
+            {"description": "d outcome / d parameter, by forward-mode AD through the solver"},
+        )
+    data["parameter_scale"] = (
+        "parameter",
+        np.asarray([scales[n] for n in parameters], float),
+        {"description": "standard deviation of each parameter's distribution"},
+    )
+    return xr.Dataset(data, coords=coords, attrs=attrs)
+
+
+# --------------------------------------------------------------------------------------
+# Files written whole or not at all
+
+
+@contextlib.contextmanager
+def _replacing(path: Path) -> Iterator[str]:
+    """A temporary file beside ``path`` to write; it replaces ``path`` if the block succeeds.
+
+    The file has the permissions a plain ``open`` would give; it is synced before the
+    rename and the folder after it. If the block raises, the temporary file is removed.
+    """
+    fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
+    os.close(fd)
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(tmp, 0o666 & ~umask)
+    try:
+        yield tmp
+        with open(tmp, "rb+") as f:
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.remove(tmp)
+        raise
+    with contextlib.suppress(OSError):
+        fd = os.open(path.parent, os.O_RDONLY)
+        try:
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+
+
+def _chunk_file(directory: Path, index: int) -> Path:
+    return directory / f"chunk_{index:06d}.nc"
+
+
+def _attr(x):
+    """A NetCDF attribute value (NetCDF has no booleans)."""
+    if isinstance(x, bool | np.bool_):
+        return int(x)
+    return x
+
+
+def disk_error(exc: OSError, partial: Path, done: int, total: int) -> RuntimeError:
+    """The error of a failed write, saying what is kept and how to finish."""
+    reason = "the disk is full" if exc.errno in (errno.ENOSPC, errno.EDQUOT) else str(exc)
+    return RuntimeError(
+        f"sweep: could not write results ({reason}). {done} of {total} chunks are finished and "
+        f"kept, readable, in {partial}; free space and rerun with resume=True (--resume) to "
+        "finish the sweep."
+    )
+
+
+class Store:
+    """The result file ``out`` and its ``out.partial`` chunk folder."""
+
+    def __init__(
+        self,
+        out: Path,
+        manifest: dict,
+        *,
+        overwrite: bool,
+        resume: bool,
+        cache_bytes: int = CACHE_BYTES,
+    ):
+        self.out = out
+        self.partial = out.with_name(out.name + ".partial")
+        self.manifest = manifest
+        self.overwrite = overwrite
+        self.resume = resume
+        self.cache_bytes = cache_bytes
+        self._cache: dict = {}
+        self._cached_bytes = 0
+
+    def prepare(self, num_chunks: int) -> tuple[str, np.ndarray]:
+        """Returns ``("complete" | "run", done mask)``; raises on refusal."""
+        done = np.zeros(num_chunks, bool)
+        if self.overwrite:
+            # The old result stays until the new one replaces it (atomically) at the end.
+            if self.partial.exists():
+                shutil.rmtree(self.partial)
+        elif self.out.exists():
+            if not self.resume:
+                raise FileExistsError(
+                    f"sweep: {self.out} exists; pass overwrite=True (--overwrite) to replace it, "
+                    "or choose another output path."
+                )
+            self._check_complete_file()
+            return "complete", done | True
+        elif self.partial.exists() and not self.resume:
+            raise FileExistsError(
+                f"sweep: an unfinished sweep is in {self.partial}; pass resume=True (--resume) to "
+                "finish it, or overwrite=True (--overwrite) to start again."
+            )
+        if self.partial.exists():
+            self._check_manifest()
+            for i in range(num_chunks):
+                done[i] = _chunk_file(self.partial, i).exists()
+        else:
+            self.out.parent.mkdir(parents=True, exist_ok=True)
+            self.partial.mkdir()
+            with _replacing(self.partial / _MANIFEST) as tmp:
+                Path(tmp).write_text(json.dumps(self.manifest, indent=1, sort_keys=True))
+        return "run", done
+
+    def _mismatch(self, found: dict, where: Path):
+        keys = [k for k in self.manifest if k != "created" and found.get(k) != self.manifest[k]]
+        if keys:
+            raise ValueError(
+                f"sweep: cannot resume from {where}: it was made with different settings "
+                f"({', '.join(keys)}). Rerun with the same configuration, or pass overwrite=True "
+                "(--overwrite) to start again."
+            )
+
+    def _check_manifest(self):
+        path = self.partial / _MANIFEST
+        try:
+            found = json.loads(path.read_text())
+        except (OSError, ValueError) as e:
+            raise ValueError(f"sweep: cannot resume: {path} is unreadable ({e}).") from None
+        self._mismatch(found, self.partial)
+
+    def _check_complete_file(self):
+        import xarray as xr
+
+        with xr.open_dataset(self.out) as ds:
+            found = json.loads(ds.attrs.get("manifest", "{}"))
+        self._mismatch(found, self.out)
+
+    def write_chunk(self, index: int, ds):
+        """Write chunk ``index`` into the chunk folder."""
+        with _replacing(_chunk_file(self.partial, index)) as tmp:
+            ds.to_netcdf(tmp, engine="netcdf4")
+        # Keep what this run wrote, up to cache_bytes, for the final gather (which would
+        # otherwise read every chunk file back); chunks from an earlier run come from disk.
+        if self._cached_bytes + ds.nbytes <= self.cache_bytes:
+            self._cache[index] = ds
+            self._cached_bytes += ds.nbytes
+
+    def read_chunk(self, index: int):
+        import xarray as xr
+
+        if index in self._cache:
+            return self._cache[index]
+        return xr.load_dataset(_chunk_file(self.partial, index))
+
+    def finish(self, n: int, num_chunks: int, attrs: dict):
+        """Gather the ``n`` samples of the chunk files into ``out``, one chunk at a time."""
+        import netCDF4
+
+        first = self.read_chunk(0)
+        with _replacing(self.out) as tmp, netCDF4.Dataset(tmp, "w", format="NETCDF4") as nc:
+            for dim, size in first.sizes.items():
+                nc.createDimension(dim, n if dim == "sample" else size)
+            variables = {}
+            for name, var in {**first.coords, **first.data_vars}.items():
+                if var.dtype.kind in "OU":
+                    v = nc.createVariable(name, str, var.dims)
+                else:
+                    fill = np.nan if var.dtype.kind == "f" else None
+                    v = nc.createVariable(name, var.dtype, var.dims, fill_value=fill)
+                v.setncatts({k: _attr(x) for k, x in var.attrs.items()})
+                variables[name] = v
+                if "sample" not in var.dims:
+                    v[...] = np.asarray(var.values)
+            nc.setncatts({k: _attr(x) for k, x in attrs.items()})
+            for i in range(num_chunks):
+                chunk = first if i == 0 else self.read_chunk(i)
+                s = int(chunk["sample"].values[0])
+                e = s + chunk.sizes["sample"]
+                for name, var in {**chunk.coords, **chunk.data_vars}.items():
+                    if "sample" in var.dims:
+                        assert var.dims[0] == "sample"
+                        variables[name][s:e] = np.asarray(var.values)
+        shutil.rmtree(self.partial)
