@@ -23,15 +23,36 @@ import sys
 import time
 from pathlib import Path
 
+import jax
+
+from ._simulate import simulate
+from ._sweep import OUTCOMES, result_code, result_name, sweep
+from .plotting import plot_sweep, plot_trajectory
+
+_COMMANDS = {  # name: (help, description)
+    "sweep": (
+        "Monte Carlo sweep of a maneuver through sampled wind fields",
+        "Fly a maneuver through N sampled wind fields; write a NetCDF result file, a summary "
+        "and plots. With no arguments: the built-in Half-Cuban Eight scenario.",
+    ),
+    "simulate": (
+        "fly one flight of a scenario and plot it",
+        "Fly the scenario once, through the mean of its wind distribution (one turbulence "
+        "realisation from the seed), print its outcomes and plot it.",
+    ),
+}
+
+
+def _scenario_parser(sub, name: str) -> argparse.ArgumentParser:
+    """The subcommand ``name`` of ``_COMMANDS``, on a scenario read from ``--config``."""
+    summary, description = _COMMANDS[name]
+    p = sub.add_parser(name, help=summary, description=description)
+    p.add_argument("--config", type=Path, help="scenario TOML file (default: built-in scenario)")
+    return p
+
 
 def _sweep_parser(sub):
-    p = sub.add_parser(
-        "sweep",
-        help="Monte Carlo sweep of a maneuver through sampled wind fields",
-        description="Fly a maneuver through N sampled wind fields; write a NetCDF result file, "
-        "a summary and plots. With no arguments: the built-in Half-Cuban Eight scenario.",
-    )
-    p.add_argument("--config", type=Path, help="scenario TOML file (default: built-in scenario)")
+    p = _scenario_parser(sub, "sweep")
     p.add_argument("--n", type=int, help="number of wind fields (overrides [sweep] n)")
     p.add_argument("--seed", type=int, help="random seed (overrides [sweep] seed)")
     p.add_argument("--out", type=Path, help="result file (overrides [output] path)")
@@ -48,13 +69,7 @@ def _sweep_parser(sub):
 
 
 def _simulate_parser(sub):
-    p = sub.add_parser(
-        "simulate",
-        help="fly one flight of a scenario and plot it",
-        description="Fly the scenario once, through the mean of its wind distribution (one "
-        "turbulence realisation from the seed), print its outcomes and plot it.",
-    )
-    p.add_argument("--config", type=Path, help="scenario TOML file (default: built-in scenario)")
+    p = _scenario_parser(sub, "simulate")
     p.add_argument("--seed", type=int, help="turbulence realisation seed")
     p.add_argument("--out", type=Path, default=Path("flight.png"), help="plot file (PNG)")
     p.add_argument("--overwrite", action="store_true", help="replace an existing plot")
@@ -81,8 +96,6 @@ def _overrides(args) -> dict:
 
 def _enable_x64():
     # The command line is an application: it chooses double precision for its flights.
-    import jax
-
     jax.config.update("jax_enable_x64", True)
 
 
@@ -99,8 +112,6 @@ def _distributed(args):
         raise ValueError(
             f"--process-id must be in 0..{args.num_processes - 1} and --num-processes ≥ 1"
         )
-    import jax
-
     jax.distributed.initialize(
         coordinator_address=args.coordinator,
         num_processes=args.num_processes,
@@ -142,11 +153,6 @@ def _sweep(args) -> int:
         _cpu_devices()
     _distributed(args)
     _enable_x64()
-    import jax
-
-    from ._sweep import sweep
-    from .plotting import plot_sweep
-
     scen = scenario_mod.load(args.config, overrides=_overrides(args))
     out = Path(args.out) if args.out is not None else Path(scen.settings["output"]["path"])
     plots = scen.settings["output"]["plots"]
@@ -195,12 +201,7 @@ def _sweep(args) -> int:
 
 def _simulate(args) -> int:
     _enable_x64()
-    import jax
-
     from . import scenario as scenario_mod
-    from ._sweep import OUTCOMES
-    from .plotting import plot_trajectory
-    from ._simulate import simulate
 
     overrides = {"sweep": {"seed": args.seed}} if args.seed is not None else None
     scen = scenario_mod.load(args.config, overrides=overrides)
@@ -223,9 +224,7 @@ def _simulate(args) -> int:
         throw=False,
     )
     if not bool(tr.success):
-        from ._sweep import _result_code, result_name
-
-        print(f"the flight failed: {result_name(int(_result_code(tr.result)))}")
+        print(f"the flight failed: {result_name(result_code(tr.result))}")
     for name in scen.settings["sweep"]["outcomes"]:
         value = OUTCOMES[name][0](tr)
         print(f"{name}: {jax.numpy.round(value, 3)}")
@@ -245,7 +244,7 @@ def main(argv=None) -> int:
     sub = parser.add_subparsers(dest="command", metavar="{sweep,simulate,fit}")
     _sweep_parser(sub)
     _simulate_parser(sub)
-    from ._fit_cli import add_fit_parser, fit_command
+    from ._identify import add_fit_parser, fit_command
 
     add_fit_parser(sub)
     sub.choices["fit"].set_defaults(func=fit_command)

@@ -24,10 +24,13 @@ import sys
 import textwrap
 from pathlib import Path
 
+import diffrax
 import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
+import optax
+import optimistix as optx
 import pytest
 
 import jaxaero as ja
@@ -183,7 +186,7 @@ def synthetic_flight():
     de, da, dr = manoeuvre(ts, elevator0)
     schedule = Schedule(ts, ja.SixDofInputs(de, da, dr, 0.0 * ts))
     y0 = model.initial_state(
-        position_ned=(0.0, 0.0, -ALTITUDE), airspeed=AIRSPEED, inclination=gamma, alpha=alpha
+        position_n=(0.0, 0.0, -ALTITUDE), airspeed=AIRSPEED, inclination=gamma, alpha=alpha
     )
     traj = ja.simulate(model, y0, t1=ts[-1], ts=ts, controls=schedule, rtol=1e-10, atol=1e-10)
     # Accelerometers: the aerodynamic force of the coefficients at the flown states over
@@ -241,7 +244,7 @@ def test_log_from_trajectory(synthetic_flight):
     np.testing.assert_array_equal(log.time, ts)
     assert log.name == "sim"
     pos = FlightLog.from_trajectory(traj, signals=["north", "v_down", "alpha"])
-    np.testing.assert_allclose(pos["north"], traj.position_ned[:, 0])
+    np.testing.assert_allclose(pos["north"], traj.position_n[:, 0])
 
 
 def noisy_log(ts, signals, seed, mask_fraction=0.0):
@@ -512,8 +515,10 @@ def test_bad_input_messages(synthetic):
         identify(model, no_rates, ["Cm_q"], signals=["alpha"])
     with pytest.raises(ValueError, match=r"method must be one of output_error, equation_error"):
         identify(model, log, ["Cm_q"], method="filter_error")
-    with pytest.raises(ValueError, match=r"jac must be 'fwd' or 'rev'"):
-        identify(model, log, ["Cm_q"], jac="central")
+    with pytest.raises(ValueError, match=r"adjoint=...\) must be diffrax.ForwardMode\(\)"):
+        identify(model, log, ["Cm_q"], adjoint="fwd")
+    with pytest.raises(ValueError, match=r"solver=...\) must be an optimistix least-squares"):
+        identify(model, log, ["Cm_q"], solver=optx.BFGS(rtol=1e-4, atol=1e-4))
     with pytest.raises(ValueError, match=r"'mass' cannot be estimated by it"):
         identify(model, log, ["Cm_q", "mass"], method="equation_error")
     with pytest.raises(ValueError, match=r"'load_factor' cannot be predicted"):
@@ -539,6 +544,31 @@ def test_bad_input_messages(synthetic):
         identify(model.aircraft, log, ["Cm_q"])
 
 
+def test_deprecated_keywords_refused_with_their_new_ones(synthetic):
+    """An old keyword with the one that replaces it is refused in one line (no fit runs);
+    ``dt=`` is passed on as ``dt0=`` (a bad step is refused under its new name). That the
+    old keywords give the same fit: ``tests/test_identify_params.py``."""
+    model, ts, signals = synthetic
+    log = FlightLog(ts, signals)
+    both = [
+        (dict(optimizer="gauss_newton", solver=optx.GaussNewton(rtol=1e-4, atol=1e-4)), "solver"),
+        (dict(tol=1e-5, solver=optx.LevenbergMarquardt(rtol=1e-5, atol=1e-5)), "solver"),
+        (dict(learning_rate=0.01, solver=optax.adam(0.01)), "solver"),
+        (dict(jac="rev", adjoint=diffrax.RecursiveCheckpointAdjoint()), "adjoint"),
+        (dict(dt=0.04, dt0=0.04), "dt0"),
+    ]
+    for keywords, new in both:
+        old = next(k for k in keywords if k != new)
+        with pytest.raises(ValueError, match=rf"pass {new}= or the deprecated {old}=, not both"):
+            identify(model, log, ["Cm_q"], **keywords)
+    with pytest.warns(DeprecationWarning, match=r"pass dt0= instead, e.g. dt0=-1.0"):
+        with pytest.raises(ValueError, match=r"dt0 \(a fixed integration step, s\) must be"):
+            identify(model, log, ["Cm_q"], dt=-1.0)
+    with pytest.warns(DeprecationWarning, match=r"pass adjoint= instead"):
+        with pytest.raises(ValueError, match=r"jac must be 'fwd' or 'rev'"):
+            identify(model, log, ["Cm_q"], jac="central")
+
+
 # --- command line -----------------------------------------------------------------------
 
 
@@ -552,7 +582,7 @@ def _write_log_csv(path, ts, signals):
 
 def test_fit_command(synthetic, tmp_path, capsys):
     """``jaxaero fit CONFIG.toml``: equation error on a CSV log (α, β stored in degrees)."""
-    from jaxaero._fit_cli import add_fit_parser, fit_command
+    from jaxaero._identify import add_fit_parser, fit_command
 
     model, ts, signals = synthetic
     _write_log_csv(tmp_path / "flight.csv", ts, signals)
@@ -597,22 +627,27 @@ def test_fit_command(synthetic, tmp_path, capsys):
     "body, message",
     [
         ('params = ["Cm_q"]\n[[logs]]\npath = "flight.csv"\n', "[aircraft]"),
-        ('[aircraft]\nname = "cessna"\n', "aircraft.name 'cessna'"),
+        ('params = ["Cm_q"]\n[aircraft]\nname = "cessna"\n', "aircraft.name 'cessna'"),
         ('params = ["Cm_q"]\n[aircraft]\nname = "aerobatic"\n', "[[logs]]"),
         (
-            '[aircraft]\nname = "aerobatic"\n[[logs]]\npath = "flight.csv"\nformat = "xls"\n',
+            'params = ["Cm_q"]\n[aircraft]\nname = "aerobatic"\n'
+            '[[logs]]\npath = "flight.csv"\nformat = "xls"\n',
             "logs[0].format 'xls'",
         ),
         (
-            '[aircraft]\nname = "aerobatic"\n[aircraft.aero]\nCm_alfa = 1.0\n',
+            'params = ["Cm_q"]\n[aircraft]\nname = "aerobatic"\n[aircraft.aero]\nCm_alfa = 1.0\n'
+            '[[logs]]\npath = "flight.csv"\n',
             "aircraft.aero.Cm_alfa",
         ),
         ('method = "magic"\n[aircraft]\nname = "aerobatic"\n', "method 'magic'"),
+        ('params = ["Cm_q"]\noptimizer = "bfgs"\n', "optimizer 'bfgs'"),
+        ('params = ["Cm_q"]\njac = "central"\n', "jac 'central'"),
+        ('params = []\n[aircraft]\nname = "aerobatic"\n', "params must be a non-empty list"),
         ("params = [\n", "not valid TOML"),
     ],
 )
 def test_fit_command_config_errors(tmp_path, capsys, body, message):
-    from jaxaero._fit_cli import fit_command
+    from jaxaero._identify import fit_command
 
     config = tmp_path / "fit.toml"
     config.write_text(body)
@@ -659,11 +694,11 @@ def test_two_logs_add_information(synthetic, draws):
 
 @pytest.mark.slow
 def test_reverse_mode_matches_forward(synthetic, draws):
-    """jac="rev" (RecursiveCheckpointAdjoint, jacrev) reaches the same optimum with the same
-    standard errors as forward mode: to 1e-3 stderr and 1e-6 relative (both differentiate
-    the same discretised solve, to rounding)."""
+    """adjoint=RecursiveCheckpointAdjoint() (reverse mode, jacrev) reaches the same optimum
+    with the same standard errors as forward mode: to 1e-3 stderr and 1e-6 relative (both
+    differentiate the same discretised solve, to rounding)."""
     model, ts, signals = synthetic
-    res = fit(model, noisy_log(ts, signals, 0), jac="rev")
+    res = fit(model, noisy_log(ts, signals, 0), adjoint=diffrax.RecursiveCheckpointAdjoint())
     for name in PARAMS:
         assert abs(res.values[name] - draws[0].values[name]) < 1e-3 * draws[0].stderr[name]
         assert res.stderr[name] == pytest.approx(draws[0].stderr[name], rel=1e-6)
@@ -680,7 +715,7 @@ def test_steady_wind_estimated(synthetic):
     de, da, dr = manoeuvre(ts, elevator0)
     schedule = Schedule(ts, ja.SixDofInputs(de, da, dr, 0.0 * ts))
     y0 = model.initial_state(
-        position_ned=(0.0, 0.0, -ALTITUDE),
+        position_n=(0.0, 0.0, -ALTITUDE),
         airspeed=AIRSPEED,
         inclination=gamma,
         alpha=alpha,
@@ -704,7 +739,7 @@ def test_steady_wind_estimated(synthetic):
     )
     rng = np.random.default_rng(7)
     for k, name in enumerate(("v_north", "v_east", "v_down")):
-        windy[name] = np.asarray(traj.velocity_ned[:, k]) + 0.1 * rng.standard_normal(ts.size)
+        windy[name] = np.asarray(traj.velocity_o[:, k]) + 0.1 * rng.standard_normal(ts.size)
     for name in ("ax", "ay", "az"):
         del windy[name]
     log = noisy_log(ts, windy, 8)
@@ -727,7 +762,7 @@ def test_steady_wind_estimated(synthetic):
 
 @pytest.mark.slow
 def test_optax_path_descends(synthetic):
-    """optimizer="optax" (Adam on the normalised parameters, 300 steps per noise round):
+    """solver=optax.adam(0.02) (Adam on the normalised parameters, 300 steps per noise round):
     a first-order method, slow along the ill-conditioned lift directions (measured: lift
     derivatives 2.5 stderr short of the LM optimum, the rest within 0.6), so the check is
     that it gets most of the way: every estimate within 4 LM standard errors of the
@@ -736,7 +771,12 @@ def test_optax_path_descends(synthetic):
     log = noisy_log(ts, signals, 0)
     lm = identify(start_model(model), log, PARAMS, signals=SIGNALS)
     adam = identify(
-        start_model(model), log, PARAMS, signals=SIGNALS, optimizer="optax", max_iterations=300
+        start_model(model),
+        log,
+        PARAMS,
+        signals=SIGNALS,
+        solver=optax.adam(0.02),
+        max_iterations=300,
     )
     assert adam.method == "output_error (optax)" and adam.iterations >= 300
     for name in PARAMS:
@@ -753,7 +793,7 @@ def test_first_round_noise_from_second_differences():
     """
     from types import SimpleNamespace
 
-    from jaxaero._identify import _difference_noise_std
+    from jaxaero._identify._output import difference_noise_std
 
     rng = np.random.default_rng(3)
     t = np.arange(3000) / 50.0
@@ -768,11 +808,11 @@ def test_first_round_noise_from_second_differences():
         measured[100:400, 0] = 0.0  # masked samples hold junk; they must not count
         groups.append(SimpleNamespace(measured=measured[None], weight=weight[None]))
     setup = SimpleNamespace(signals=("airspeed", "alpha", "yaw"), groups=groups)
-    sigma = _difference_noise_std(setup)
+    sigma = difference_noise_std(setup)
     np.testing.assert_allclose(sigma, truth, rtol=0.06)
 
     single = np.zeros((1, 5, 1))
     single[0, :, 0] = [1.0, 2.0, 3.0, 7.0, 9.0]
     w = np.array([[[1.0], [0.0], [1.0], [0.0], [1.0]]])
     sparse = SimpleNamespace(signals=("q",), groups=[SimpleNamespace(measured=single, weight=w)])
-    np.testing.assert_allclose(_difference_noise_std(sparse), [np.std([1.0, 3.0, 9.0])])
+    np.testing.assert_allclose(difference_noise_std(sparse), [np.std([1.0, 3.0, 9.0])])

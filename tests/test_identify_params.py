@@ -16,7 +16,7 @@ import pytest
 
 import jaxaero as ja
 from jaxaero import identify
-from jaxaero._identify_params import resolve
+from jaxaero._identify._params import resolve
 from jaxaero.aircraft import Aircraft, LinearAero, ScaledThrust, TabulatedAero
 from jaxaero.controls import Schedule
 from jaxaero.io import FlightLog
@@ -74,7 +74,7 @@ def flight():
     dr = 0.03 * (_pulse(ts, 2.5, 3.0) - _pulse(ts, 3.0, 3.5))
     throttle = 0.3 + 0.4 * _pulse(ts, 2.0, 3.5)
     schedule = Schedule(ts, ja.SixDofInputs(de, da, dr, throttle))
-    y0 = model.initial_state(position_ned=(0.0, 0.0, -1000.0), airspeed=50.0, alpha=0.1)
+    y0 = model.initial_state(position_n=(0.0, 0.0, -1000.0), airspeed=50.0, alpha=0.1)
     traj = ja.simulate(model, y0, t1=ts[-1], ts=ts, controls=schedule, rtol=1e-10, atol=1e-10)
     return model, FlightLog.from_trajectory(traj, name="tabulated")
 
@@ -213,6 +213,31 @@ def test_whole_leaf_fitted_elementwise(by_path):
     blind = "aircraft.aero.linear.Cm_alpha"
     assert res.stderr[blind] == np.inf and res.values[blind] == res.start[blind] == 0.0
     assert "not identifiable from these logs (no sensitivity): " + blind in res.report()
+
+
+def test_deprecated_keywords_give_the_same_fit(flight, by_path):
+    """The keywords of the previous release still work, each with a DeprecationWarning
+    that names its replacement: ``optimizer=`` and ``tol=`` make the default solver
+    (``solver=optx.LevenbergMarquardt(rtol=1e-4, atol=1e-4)``), ``jac="fwd"`` the default
+    adjoint (``adjoint=diffrax.ForwardMode()``): the same fit (and compiled program)."""
+    model, log = flight
+    with pytest.warns(DeprecationWarning) as record:
+        res = identify(
+            start_model(model),
+            log,
+            PARAMS,
+            signals=SIGNALS,
+            optimizer="levenberg_marquardt",
+            tol=1e-4,
+            jac="fwd",
+        )
+    messages = [str(w.message) for w in record if w.category is DeprecationWarning]
+    for old, new in (("optimizer", "solver"), ("tol", "solver"), ("jac", "adjoint")):
+        assert any(f"identify({old}=...) is deprecated; pass {new}=" in m for m in messages), old
+    assert all(w.filename == __file__ for w in record)  # attributed to the caller
+    assert res.param_names == by_path.param_names
+    np.testing.assert_allclose(res.theta, by_path.theta, rtol=1e-12)
+    np.testing.assert_allclose(res.covariance, by_path.covariance, rtol=1e-10)
 
 
 # --- bad input (no simulation) ------------------------------------------------------------

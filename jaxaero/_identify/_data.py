@@ -11,7 +11,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .controls import Schedule
+from ..controls import Schedule
 
 # Where each predictable signal comes from: the model's ``Outputs`` (the fields of
 # ``Trajectory``) and the component of a vector field. Names are ``jaxaero.io.FlightLog``'s.
@@ -25,15 +25,15 @@ SOURCES = {
     "roll": ("euler", 2),
     "pitch": ("euler", 1),
     "yaw": ("euler", 0),
-    "v_north": ("velocity_ned", 0),
-    "v_east": ("velocity_ned", 1),
-    "v_down": ("velocity_ned", 2),
+    "v_north": ("velocity_o", 0),
+    "v_east": ("velocity_o", 1),
+    "v_down": ("velocity_o", 2),
     "ax": ("specific_force_b", 0),
     "ay": ("specific_force_b", 1),
     "az": ("specific_force_b", 2),
-    "north": ("position_ned", 0),
-    "east": ("position_ned", 1),
-    "down": ("position_ned", 2),
+    "north": ("position_n", 0),
+    "east": ("position_n", 1),
+    "down": ("position_n", 2),
     "altitude": ("altitude", None),
 }
 PREDICTABLE = tuple(SOURCES)
@@ -57,7 +57,7 @@ def provided_signals(model, wind) -> tuple[str, ...]:
     Found from the structure of the model's outputs at some flight condition
     (``jax.eval_shape``: nothing is computed), so that no class is looked at.
     """
-    keywords = dict(position_ned=jnp.asarray([0.0, 0.0, -1000.0]), airspeed=50.0)
+    keywords = dict(position_n=jnp.asarray([0.0, 0.0, -1000.0]), airspeed=50.0)
     if "throttle" in model.initial_keywords:
         keywords["throttle"] = 0.5
     inputs = model.default_inputs()

@@ -38,7 +38,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .aircraft import LinearAero, TabulatedAero
+from ..aircraft import LinearAero, TabulatedAero
 
 # LinearAero's coefficients (its fields but the stall model's).
 LINEAR_AERO_NAMES = tuple(

@@ -8,8 +8,10 @@ The configuration (TOML, read with ``tomllib``)::
     initial = "equation_error"       # optional: start output error from equation error
     signals = ["alpha", "q", "pitch", "az"]   # optional (default: all predictable)
     estimate_initial_state = true    # optional (default false)
-    jac = "fwd"                      # or "rev"
-    optimizer = "levenberg_marquardt"  # or "gauss_newton", "optax"
+    jac = "fwd"                      # or "rev": identify's adjoint, diffrax.ForwardMode()
+                                     # or diffrax.RecursiveCheckpointAdjoint()
+    optimizer = "levenberg_marquardt"  # or "gauss_newton", "optax": identify's solver
+                                     # (tolerances 1e-4; optax: Adam at 0.02)
     model = "six_dof_sequential"     # or "six_dof_reference"
 
     [aircraft]
@@ -45,6 +47,14 @@ from pathlib import Path
 
 import numpy as np
 
+from ..aircraft import aerobatic
+from ..io import FlightLog
+from ..models import SixDofReference, SixDofSequential
+from ..wind import Constant
+from ._identify import METHODS, identify
+from ._options import ADJOINTS, SOLVER_NAMES, solver_named
+from ._params import float_paths, resolve, substitute
+
 TOP_KEYS = (
     "method",
     "params",
@@ -62,20 +72,10 @@ AIRCRAFT_OVERRIDES = ("mass", "reference_area", "span", "chord")
 FORMATS = ("csv", "parquet", "jsbsim", "ulog")
 LOG_KEYS = ("path", "format", "columns", "units", "t0", "t1")
 WIND_KEYS = ("north", "east", "down", "estimate")
-
-
-def _aircraft_builders():
-    from .aircraft import aerobatic
-
-    return {"aerobatic": aerobatic}
-
-
-def _model_builders():
-    """Model name → constructor taking the aircraft (the models whose inputs a
-    ``FlightLog`` holds: a point mass's commanded roll rate is no log signal)."""
-    from .models import SixDofReference, SixDofSequential
-
-    return {"six_dof_sequential": SixDofSequential, "six_dof_reference": SixDofReference}
+AIRCRAFT = {"aerobatic": aerobatic}
+# Model name → constructor taking the aircraft (the models whose inputs a ``FlightLog``
+# holds: a point mass's commanded roll rate is no log signal).
+MODELS = {"six_dof_sequential": SixDofSequential, "six_dof_reference": SixDofReference}
 
 
 def add_fit_parser(subparsers) -> argparse.ArgumentParser:
@@ -94,21 +94,29 @@ def add_fit_parser(subparsers) -> argparse.ArgumentParser:
     return parser
 
 
+# --- reading and checking the TOML configuration ----------------------------------------
+
+
 def _choice(value, key, allowed):
     if value not in allowed:
         raise ValueError(f"{key} {value!r} is not allowed; choose one of {', '.join(allowed)}.")
     return value
 
 
+def _check_keys(table: dict, name: str, allowed) -> None:
+    """A ``ValueError`` naming the first key of ``table`` (``name``) not in ``allowed``."""
+    unknown = [k for k in table if k not in allowed]
+    if unknown:
+        raise ValueError(
+            f"unknown key {name}.{unknown[0]}; allowed keys of {name}: {', '.join(allowed)}."
+        )
+
+
 def _table(config, key, allowed):
     value = config.get(key, {})
     if not isinstance(value, dict):
         raise ValueError(f"{key} must be a table ([{key}]); got {type(value).__name__}.")
-    unknown = [k for k in value if k not in allowed]
-    if unknown:
-        raise ValueError(
-            f"unknown key {key}.{unknown[0]}; allowed keys of [{key}]: {', '.join(allowed)}."
-        )
+    _check_keys(value, key, allowed)
     return value
 
 
@@ -116,43 +124,122 @@ def _is_number(value) -> bool:
     return isinstance(value, int | float) and not isinstance(value, bool)
 
 
-def _build_model(config, constructor):
-    """The model ``constructor(aircraft)`` of the [aircraft] table, with its overrides set
-    as ``identify`` sets parameters (paths ``aircraft.aero.<key>``, ``aircraft.<key>``)."""
-    from ._identify_params import float_paths, resolve, substitute
-
+def _check_aircraft(config) -> None:
+    """The [aircraft] table: a built-in name, known keys, positive overrides, and an
+    [aircraft.aero] table of numbers (its keys are checked against the model's fields
+    by ``_build_model``)."""
     if "aircraft" not in config:
         raise ValueError(
-            "the configuration needs an [aircraft] table with name = one of "
-            f"{', '.join(_aircraft_builders())}."
+            f"the configuration needs an [aircraft] table with name = one of {', '.join(AIRCRAFT)}."
         )
     table = _table(config, "aircraft", ("name", "aero") + AIRCRAFT_OVERRIDES)
-    builders = _aircraft_builders()
     if "name" not in table:
-        raise ValueError(f"[aircraft] needs name = one of {', '.join(builders)}.")
-    aircraft = builders[_choice(table["name"], "aircraft.name", tuple(builders))]()
+        raise ValueError(f"[aircraft] needs name = one of {', '.join(AIRCRAFT)}.")
+    _choice(table["name"], "aircraft.name", tuple(AIRCRAFT))
     aero = table.get("aero", {})
     if not isinstance(aero, dict):
         raise ValueError("aircraft.aero must be a table ([aircraft.aero]) of coefficients.")
+    for key, value in aero.items():
+        if not (_is_number(value) or isinstance(value, list) and all(map(_is_number, value))):
+            raise ValueError(f"aircraft.aero.{key} must be a number (or list); got {value!r}.")
+    for key in AIRCRAFT_OVERRIDES:
+        if key in table and not (_is_number(table[key]) and table[key] > 0):
+            raise ValueError(f"aircraft.{key} must be a positive number; got {table[key]!r}.")
+
+
+def _check_logs(config) -> None:
+    """The [[logs]] entries: tables of known keys, each with a path and a known format."""
+    logs = config.get("logs")
+    if not logs:
+        raise ValueError(
+            "the configuration needs at least one [[logs]] entry with path = ... and "
+            f"format = one of {', '.join(FORMATS)}."
+        )
+    if not isinstance(logs, list):
+        raise ValueError("logs must be an array of tables ([[logs]] entries).")
+    for k, entry in enumerate(logs):
+        if not isinstance(entry, dict):
+            raise ValueError(f"logs[{k}] must be a table ([[logs]]).")
+        _check_keys(entry, f"logs[{k}]", LOG_KEYS)
+        if "path" not in entry:
+            raise ValueError(f"logs[{k}] needs path = the log file.")
+        fmt = _choice(entry.get("format", "csv"), f"logs[{k}].format", FORMATS)
+        for key in ("columns", "units"):
+            if not isinstance(entry.get(key, {}), dict):
+                raise ValueError(f"logs[{k}].{key} must be a table signal -> string.")
+        if fmt == "ulog" and (entry.get("columns") or entry.get("units")):
+            raise ValueError(f"logs[{k}]: columns/units do not apply to ulog files.")
+
+
+def read_config(path) -> dict:
+    """The TOML configuration at ``path``, checked, with the defaults filled in (the
+    values as written: strings for the solver and the adjoint)."""
+    path = Path(path)
+    try:
+        config = tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        raise ValueError(f"no such configuration file {str(path)!r}.") from None
+    except tomllib.TOMLDecodeError as e:
+        raise ValueError(f"{str(path)!r} is not valid TOML: {e}.") from None
+    unknown = [k for k in config if k not in TOP_KEYS]
+    if unknown:
+        raise ValueError(
+            f"unknown key {unknown[0]!r}; allowed top-level keys: {', '.join(TOP_KEYS)}."
+        )
+    defaults = dict(
+        method="output_error",
+        jac="fwd",
+        optimizer="levenberg_marquardt",
+        model="six_dof_sequential",
+        estimate_initial_state=False,
+    )
+    config = defaults | config
+    _choice(config["method"], "method", METHODS)
+    _choice(config["jac"], "jac", tuple(ADJOINTS))
+    _choice(config["optimizer"], "optimizer", SOLVER_NAMES)
+    _choice(config["model"], "model", tuple(MODELS))
+    initial = config.get("initial")
+    if initial is not None and initial != "equation_error":
+        raise ValueError(
+            f'initial {initial!r} is not allowed; use "equation_error" or leave it out.'
+        )
+    params = config.get("params")
+    if not params or not isinstance(params, list) or not all(isinstance(p, str) for p in params):
+        raise ValueError(
+            "params must be a non-empty list of names or paths, e.g. "
+            'params = ["Cm_alpha", "aircraft.aero.Cm_q"].'
+        )
+    signals = config.get("signals")
+    if signals is not None and not (
+        isinstance(signals, list) and all(isinstance(s, str) for s in signals)
+    ):
+        raise ValueError('signals must be a list of signal names, e.g. ["alpha", "q"].')
+    _table(config, "wind", WIND_KEYS)
+    _check_aircraft(config)
+    _check_logs(config)
+    return config
+
+
+# --- from the checked configuration to identify's arguments ---------------------------------
+
+
+def _build_model(config, constructor):
+    """The model ``constructor(aircraft)`` of the [aircraft] table, with its overrides set
+    as ``identify`` sets parameters (paths ``aircraft.aero.<key>``, ``aircraft.<key>``)."""
+    table = config["aircraft"]
+    aircraft = AIRCRAFT[table["name"]]()
     model = constructor(aircraft)
     fields = [p.removeprefix("aircraft.aero.") for p in float_paths(model)]
     fields = [f for f in fields if "." not in f and "[" not in f]
     values = {}
-    for key, value in aero.items():
+    for key, value in table.get("aero", {}).items():
         if key not in fields:
             raise ValueError(
                 f"unknown key aircraft.aero.{key}; the aerodynamic model "
                 f"({type(aircraft.aero).__name__}) has {', '.join(fields)}."
             )
-        if not (_is_number(value) or isinstance(value, list) and all(map(_is_number, value))):
-            raise ValueError(f"aircraft.aero.{key} must be a number (or list); got {value!r}.")
         values[f"aircraft.aero.{key}"] = value
-    for key in AIRCRAFT_OVERRIDES:
-        if key in table:
-            value = table[key]
-            if not _is_number(value) or value <= 0:
-                raise ValueError(f"aircraft.{key} must be a positive number; got {value!r}.")
-            values[f"aircraft.{key}"] = value
+    values.update({f"aircraft.{k}": table[k] for k in AIRCRAFT_OVERRIDES if k in table})
     if values:
         entries, _ = resolve(model, list(values))
         try:
@@ -169,35 +256,13 @@ def _build_model(config, constructor):
 
 
 def _read_logs(config, base: Path):
-    from .io import FlightLog
-
-    logs = config.get("logs")
-    if not logs:
-        raise ValueError(
-            "the configuration needs at least one [[logs]] entry with path = ... and "
-            f"format = one of {', '.join(FORMATS)}."
-        )
-    if not isinstance(logs, list):
-        raise ValueError("logs must be an array of tables ([[logs]] entries).")
     out = []
-    for k, entry in enumerate(logs):
-        if not isinstance(entry, dict):
-            raise ValueError(f"logs[{k}] must be a table ([[logs]]).")
-        unknown = [key for key in entry if key not in LOG_KEYS]
-        if unknown:
-            raise ValueError(
-                f"unknown key logs[{k}].{unknown[0]}; allowed keys: {', '.join(LOG_KEYS)}."
-            )
-        if "path" not in entry:
-            raise ValueError(f"logs[{k}] needs path = the log file.")
-        fmt = _choice(entry.get("format", "csv"), f"logs[{k}].format", FORMATS)
-        for key in ("columns", "units"):
-            if not isinstance(entry.get(key, {}), dict):
-                raise ValueError(f"logs[{k}].{key} must be a table signal -> string.")
+    for k, entry in enumerate(config["logs"]):
         path = Path(entry["path"])
         path = path if path.is_absolute() else base / path
         if not path.exists():
             raise ValueError(f"logs[{k}].path: no such file {str(path)!r}.")
+        fmt = entry.get("format", "csv")
         columns, units = entry.get("columns") or None, entry.get("units") or None
         if fmt == "csv":
             log = FlightLog.from_csv(path, columns=columns, units=units)
@@ -206,8 +271,6 @@ def _read_logs(config, base: Path):
         elif fmt == "jsbsim":
             log = FlightLog.from_jsbsim_csv(path, columns=columns, units=units)
         else:
-            if columns or units:
-                raise ValueError(f"logs[{k}]: columns/units do not apply to ulog files.")
             log = FlightLog.from_ulog(path)
         if "t0" in entry or "t1" in entry:
             log = log.slice(
@@ -219,59 +282,24 @@ def _read_logs(config, base: Path):
 
 def run_config(path) -> "tuple[object, dict]":
     """Read and run a fit configuration; returns the ``IdentificationResult`` and the config."""
-    from ._identify import JACOBIANS, METHODS, OPTIMIZERS, identify
-    from .wind import Constant
-
-    path = Path(path)
-    try:
-        config = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise ValueError(f"no such configuration file {str(path)!r}.") from None
-    except tomllib.TOMLDecodeError as e:
-        raise ValueError(f"{str(path)!r} is not valid TOML: {e}.") from None
-    unknown = [k for k in config if k not in TOP_KEYS]
-    if unknown:
-        raise ValueError(
-            f"unknown key {unknown[0]!r}; allowed top-level keys: {', '.join(TOP_KEYS)}."
-        )
-    method = _choice(config.get("method", "output_error"), "method", METHODS)
-    jac = _choice(config.get("jac", "fwd"), "jac", JACOBIANS)
-    optimizer = _choice(config.get("optimizer", "levenberg_marquardt"), "optimizer", OPTIMIZERS)
-    models = _model_builders()
-    model_name = _choice(config.get("model", "six_dof_sequential"), "model", tuple(models))
-    initial = config.get("initial")
-    if initial is not None and initial != "equation_error":
-        raise ValueError(
-            f'initial {initial!r} is not allowed; use "equation_error" or leave it out.'
-        )
-    model = _build_model(config, models[model_name])
-    logs = _read_logs(config, path.parent)
-    params = config.get("params")
-    if not params or not isinstance(params, list) or not all(isinstance(p, str) for p in params):
-        raise ValueError(
-            "params must be a non-empty list of names or paths, e.g. "
-            'params = ["Cm_alpha", "aircraft.aero.Cm_q"].'
-        )
-    signals = config.get("signals")
-    if signals is not None and not (
-        isinstance(signals, list) and all(isinstance(s, str) for s in signals)
-    ):
-        raise ValueError('signals must be a list of signal names, e.g. ["alpha", "q"].')
-    wind_table = _table(config, "wind", WIND_KEYS)
+    config = read_config(path)
+    model = _build_model(config, MODELS[config["model"]])
+    logs = _read_logs(config, Path(path).parent)
+    wind_table = config.get("wind", {})
     steady = [float(wind_table.get(k, 0.0)) for k in ("north", "east", "down")]
-    wind = Constant(steady) if any(steady) else None
     result = identify(
         model,
         logs,
-        params,
-        method=method,
-        initial=initial,
-        signals=signals,
-        wind=wind,
+        config["params"],
+        method=config["method"],
+        initial=config.get("initial"),
+        signals=config.get("signals"),
+        wind=Constant(steady) if any(steady) else None,
         estimate_wind=bool(wind_table.get("estimate", False)),
-        estimate_initial_state=bool(config.get("estimate_initial_state", False)),
-        jac=jac,
-        optimizer=optimizer,
+        estimate_initial_state=bool(config["estimate_initial_state"]),
+        # The configuration's names, as objects.
+        solver=solver_named(config["optimizer"]),
+        adjoint=ADJOINTS[config["jac"]],
     )
     return result, config
 

@@ -1,8 +1,8 @@
-"""Output error: simulate every log with the candidate parameters and weigh the misfit.
+"""The output-error residuals: simulate every log with the candidate parameters, weigh the misfit.
 
 The measurement model is the simulation itself: ``jaxaero.simulate`` of any
 ``jaxaero.AbstractModel`` from the logged initial state with the logged inputs, sampled
-at the log's times, each signal read from the ``Trajectory`` (``_identify_data.SOURCES``;
+at the log's times, each signal read from the ``Trajectory`` (``_data.SOURCES``;
 accelerometers are its ``specific_force_b``, the aerodynamic plus thrust force over the
 mass in body axes). Residuals ``(y − ŷ)/σ`` per signal, zero where a sample is masked;
 angle residuals are wrapped to (−π, π].
@@ -18,20 +18,20 @@ import jax.numpy as jnp
 import optax
 import optimistix as optx
 
-from ._frames import euler_from_quat, quat_from_euler, quat_mul, quat_y, quat_z
-from ._identify_data import ANGLES, LogData, column
-from ._identify_params import apply
-from ._simulate import simulate
-from .wind import Calm, Constant
+from .._frames import euler_from_quat, quat_from_euler, quat_mul, quat_y, quat_z
+from .._simulate import simulate
+from ..wind import Calm, Constant
+from ._data import ANGLES, LogData, column
+from ._params import apply
 
-_FAILED = 1e3  # residual (in σ) of a sample the solver could not reach
+FAILED = 1e3  # residual (in σ) of a sample the solver could not reach
 
 
 class Setup(eqx.Module):
     """Everything the residual needs: the model, the logs and how θ maps onto them.
 
     ``theta = theta_start + scale * x`` (x is what the solver sees, of order 1).
-    ``plan``: how θ's model parameters are put into the model (``_identify_params.plan``);
+    ``plan``: how θ's model parameters are put into the model (``_params.plan``);
     ``wind_index``: positions of the steady-wind components (or empty);
     ``offset_index`` (n_logs, 9): position in θ of each initial-state offset, −1 if fixed.
     ``groups``: ``LogData`` batched over logs of equal length, with ``group_logs``
@@ -52,7 +52,7 @@ class Setup(eqx.Module):
     rtol: float = eqx.field(static=True)
     atol: float = eqx.field(static=True)
     max_steps: int = eqx.field(static=True)
-    dt: float | None = eqx.field(static=True, default=None)
+    dt0: float | None = eqx.field(static=True, default=None)
 
 
 def parameters(setup: Setup, theta):
@@ -78,7 +78,7 @@ def initial_state(model, wind, data: LogData, offsets):
     v = data.initial
     airspeed, alpha, beta, p, q, r, roll, pitch, yaw = (v[j] + offsets[j] for j in range(9))
     takes = model.initial_keywords
-    keywords = dict(position_ned=v[9:12], airspeed=airspeed, wind=wind, t0=data.time[0])
+    keywords = dict(position_n=v[9:12], airspeed=airspeed, wind=wind, t0=data.time[0])
     if "euler" in takes:
         keywords.update(euler=jnp.stack([yaw, pitch, roll]), alpha=alpha, beta=beta)
     else:
@@ -112,8 +112,8 @@ def predict(setup: Setup, model, wind, data: LogData, offsets):
         rtol=setup.rtol,
         atol=setup.atol,
         max_steps=setup.max_steps,
-        dt0=setup.dt,
-        stepsize_controller=None if setup.dt is None else diffrax.ConstantStepSize(),
+        dt0=setup.dt0,
+        stepsize_controller=None if setup.dt0 is None else diffrax.ConstantStepSize(),
     )
     return jnp.stack([column(traj, s) for s in setup.signals], axis=1), traj.success
 
@@ -153,7 +153,7 @@ def residuals_and_errors(x, setup: Setup, sigma):
     out = []
     for e, data in zip(errs, setup.groups, strict=True):
         r = data.weight * e / sigma
-        out.append(jnp.where(jnp.isfinite(r), r, _FAILED).reshape(-1))
+        out.append(jnp.where(jnp.isfinite(r), r, FAILED).reshape(-1))
     return jnp.concatenate(out), (errs, ok)
 
 
@@ -162,12 +162,12 @@ def residuals(x, setup: Setup, sigma):
     return residuals_and_errors(x, setup, sigma)[0]
 
 
-_REV_BATCH = 64  # residuals per batched backward pass (bounds the memory of jac="rev")
+_REV_BATCH = 64  # residuals per batched backward pass (bounds the memory of reverse mode)
 
 
-def _value_and_jacobian(x, setup: Setup, sigma, jac: str):
+def _value_and_jacobian(x, setup: Setup, sigma):
     """The residuals, ``∂r/∂x`` (n_residuals, n_params) and the errors, by forward or
-    reverse mode.
+    reverse mode as ``setup.adjoint`` differentiates the ODE solve.
 
     Forward mode costs one tangent integration per parameter; reverse mode one backward
     pass per residual (n_samples × n_signals of them, batched ``_REV_BATCH`` at a time
@@ -177,7 +177,7 @@ def _value_and_jacobian(x, setup: Setup, sigma, jac: str):
     def fn(x):
         return residuals_and_errors(x, setup, sigma)
 
-    if jac == "rev":
+    if not isinstance(setup.adjoint, diffrax.ForwardMode):
         r, vjp, aux = jax.vjp(fn, x, has_aux=True)
         rows = jax.lax.map(
             lambda i: vjp(jax.nn.one_hot(i, r.size, dtype=r.dtype))[0],
@@ -194,7 +194,7 @@ def _value_and_jacobian(x, setup: Setup, sigma, jac: str):
     return r, j, aux
 
 
-def _materialised(setup: Setup, sigma, jac: str):
+def _materialised(setup: Setup, sigma):
     """The residual function with a JVP that forms the whole Jacobian once.
 
     optimistix linearises the residual and applies the linear map several times per
@@ -218,7 +218,7 @@ def _materialised(setup: Setup, sigma, jac: str):
     @fn.defjvp
     def fn_jvp(primals, tangents):
         (x,), (t,) = primals, tangents
-        r, j, (errs, ok) = _value_and_jacobian(x, setup, sigma, jac)
+        r, j, (errs, ok) = _value_and_jacobian(x, setup, sigma)
         ok = ok.astype(r.dtype)
         return (r, errs, ok), (j @ t, jax.tree.map(jnp.zeros_like, errs), jnp.zeros_like(ok))
 
@@ -226,13 +226,13 @@ def _materialised(setup: Setup, sigma, jac: str):
 
 
 @eqx.filter_jit
-def solve_least_squares(x0, setup: Setup, sigma, solver, jac: str, max_steps: int):
+def solve_least_squares(x0, setup: Setup, sigma, solver, max_steps: int):
     """One optimistix least-squares solve at fixed weights.
 
     **Returns:** ``(x, converged, steps, residuals, jacobian, errors, simulations_ok)`` at
     the solution (``errors`` as from ``errors(setup, x)``).
     """
-    fn = _materialised(setup, sigma, jac)
+    fn = _materialised(setup, sigma)
 
     def fn_aux(x, args):
         r, errs, ok = fn(x)
@@ -261,14 +261,15 @@ def solve_least_squares(x0, setup: Setup, sigma, solver, jac: str, max_steps: in
 
 
 @eqx.filter_jit
-def solve_optax(x0, setup: Setup, sigma, optimizer, jac: str, steps: int):
+def solve_optax(x0, setup: Setup, sigma, optimizer, steps: int):
     """``steps`` optax updates of ``½‖r‖²`` at fixed weights: (x, final cost)."""
 
     def cost(x):
         r = residuals(x, setup, sigma)
         return 0.5 * jnp.sum(r**2)
 
-    grad = jax.grad(cost) if jac == "rev" else (lambda x: jax.jacfwd(cost)(x))
+    forward = isinstance(setup.adjoint, diffrax.ForwardMode)
+    grad = jax.jacfwd(cost) if forward else jax.grad(cost)
 
     def step(carry, _):
         x, state = carry
@@ -280,9 +281,9 @@ def solve_optax(x0, setup: Setup, sigma, optimizer, jac: str, steps: int):
 
 
 @eqx.filter_jit
-def value_and_jacobian(x, setup: Setup, sigma, jac: str):
+def value_and_jacobian(x, setup: Setup, sigma):
     """The residuals and ``∂r/∂x`` at ``x`` (for the optax path's standard errors)."""
-    return _value_and_jacobian(x, setup, sigma, jac)[:2]
+    return _value_and_jacobian(x, setup, sigma)[:2]
 
 
 @eqx.filter_jit

@@ -31,9 +31,11 @@ import jax.numpy as jnp
 import numpy as np
 from scipy.signal import savgol_filter
 
-from ._identify_data import _has, _label, _signal, check_inputs
-from ._identify_params import substitute
-from .aircraft import LinearAero
+from ..aircraft import LinearAero
+from ._data import _has, _label, _signal, check_inputs
+from ._layout import Layout
+from ._params import substitute
+from ._result import IdentificationResult, result_from
 
 EQUATIONS = {
     "CL": ("CL0", "CL_alpha", "CL_q", "CL_de"),
@@ -248,11 +250,9 @@ def equation_error(model, logs, names, wind=None):
     return values, stderr, cov, noise, fits
 
 
-def equation_error_result(model, logs, layout, start, wind):
+def equation_error_result(model, logs, layout: Layout, start, wind) -> IdentificationResult:
     """``identify(..., method="equation_error")``: the regression as an ``IdentificationResult``
-    (``layout``: the fitted parameters, ``_identify._Layout``; ``start``: θ at the start)."""
-    from ._identify import IdentificationResult
-
+    (``start``: θ at the start)."""
     names = regressor_names(model, layout.entries)
     bad = [e.key for e in layout.entries if e.key not in names] + list(layout.extra)
     if bad:
@@ -261,26 +261,21 @@ def equation_error_result(model, logs, layout, start, wind):
             f"{', '.join(map(repr, bad))} cannot be estimated by it (use method='output_error')."
         )
     keys = [e.key for e in layout.entries]
-    values, stderr, cov, noise, fits = equation_error(model, logs, [names[k] for k in keys], wind)
-    sd = np.sqrt(np.diag(cov))
-    corr = cov / np.outer(np.where(sd > 0, sd, 1.0), np.where(sd > 0, sd, 1.0))
+    values, _, cov, noise, fits = equation_error(model, logs, [names[k] for k in keys], wind)
     theta = np.asarray([values[names[k]] for k in keys], float)
     fitted = substitute(model, layout.entries, [theta[i : i + 1] for i in range(len(keys))])
-    cost = 0.0
-    for f in fits:
-        r = f["weight"] * (f["measured"] - f["predicted"]) / np.asarray(list(noise.values()))
-        cost += 0.5 * float(np.sum(r**2))
-    return IdentificationResult(
-        values=layout.by_key(theta),
-        stderr=layout.by_key([stderr[names[k]] for k in keys]),
-        param_names=tuple(layout.names),
-        param_index=layout.index(),
-        covariance=cov,
-        correlation=corr,
-        aircraft=fitted.aircraft,
-        model=fitted,
+    sigma = np.asarray(list(noise.values()))
+    cost = sum(
+        0.5 * float(np.sum((f["weight"] * (f["measured"] - f["predicted"]) / sigma) ** 2))
+        for f in fits
+    )
+    return result_from(
+        layout,
+        theta,
+        cov,
+        start,
+        fitted,
         wind=wind,
-        start=layout.by_key(start),
         noise_std=noise,
         cost=cost,
         iterations=1,

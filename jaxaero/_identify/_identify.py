@@ -1,0 +1,222 @@
+"""``identify``: fit aerodynamic (and other) parameters of a model to flight logs."""
+
+from collections.abc import Callable, Sequence
+
+import diffrax
+import jax.numpy as jnp
+import optax
+import optimistix as optx
+
+from ..models import AbstractModel
+from ..wind import AbstractWindField, Calm
+from ._data import check_signals, default_signals, provided_signals
+from ._equation import equation_error, equation_error_result, regressor_names
+from ._layout import layout_of, start_values
+from ._options import DEFAULT_ADJOINT, DEFAULT_SOLVER, check_options, replace_deprecated
+from ._output import output_error, setup
+from ._result import IdentificationResult
+
+METHODS = ("output_error", "equation_error")
+
+
+def _as_logs(logs) -> list:
+    if isinstance(logs, Sequence) and not isinstance(logs, str):
+        logs = list(logs)
+    else:
+        logs = [logs]
+    if not logs:
+        raise ValueError("identify: logs is empty; pass a jaxaero.io.FlightLog or a list of them.")
+    for k, log in enumerate(logs):
+        if not all(hasattr(log, a) for a in ("time", "mask", "has", "signals")):
+            raise ValueError(
+                f"identify: logs[{k}] is a {type(log).__name__}; pass jaxaero.io.FlightLog "
+                "objects (e.g. FlightLog.from_csv(path, columns=...))."
+            )
+    return logs
+
+
+def identify(
+    model: AbstractModel,
+    logs,
+    params: str | Callable | Sequence[str | Callable],
+    *,
+    method: str = "output_error",
+    initial: str | dict | None = None,
+    signals: Sequence[str] | None = None,
+    wind: AbstractWindField | None = None,
+    estimate_wind: bool = False,
+    estimate_initial_state: bool = False,
+    solver: optx.AbstractGaussNewton | optax.GradientTransformation = DEFAULT_SOLVER,
+    adjoint: diffrax.AbstractAdjoint = DEFAULT_ADJOINT,
+    max_iterations: int = 100,
+    noise_rounds: int = 6,
+    noise_tol: float = 0.01,
+    rtol: float = 1e-7,
+    atol: float = 1e-7,
+    max_steps: int | None = None,
+    dt0: float | None = None,
+    dtype=None,
+    optimizer: str | None = None,
+    jac: str | None = None,
+    tol: float | None = None,
+    learning_rate: float | None = None,
+    dt: float | None = None,
+) -> IdentificationResult:
+    """Estimate ``params`` of ``model`` from flight logs.
+
+    Two methods (Klein & Morelli, *Aircraft System Identification*, AIAA 2006, ch. 5–6):
+
+    - **Output error** (default): the model is simulated from each log's initial state
+      with the log's inputs, and the misfit between measured and predicted signals,
+      each weighed by its measurement noise, is minimised; the noise is estimated along
+      (maximum likelihood with an unknown diagonal noise covariance). Standard errors are
+      the Cramér–Rao bounds, ``stderr_corrected`` those corrected for coloured residuals
+      (Morelli & Klein, JGCD 20(1), 1997).
+    - **Equation error** (``method="equation_error"``): linear least squares of the force
+      and moment coefficients derived from the measured states on the regressors of
+      ``LinearAero``. Fast, needs no simulation, but biased by noise in the regressors:
+      use it for start values (``initial="equation_error"``).
+
+    **Arguments:**
+
+    - ``model``: any ``jaxaero.AbstractModel``, e.g. ``jaxaero.SixDofSequential(aircraft)``
+      with any aerodynamics and propulsion; its current values are the start values and
+      everything not in ``params`` stays fixed.
+    - ``logs``: a ``jaxaero.io.FlightLog`` or a list of them, fitted jointly. Each needs
+      the model's inputs (``model.input_names``: ``elevator, aileron, rudder`` and
+      ``throttle`` for a 6-DoF model, throttle only if the aircraft has propulsion), and
+      for the initial state ``airspeed, alpha, beta``, the attitude (roll, pitch, yaw or
+      the quaternion), ``p, q, r`` if the model takes body rates, and a position
+      (north/east/down or altitude), taken at the first sample where all are valid.
+    - ``params``: what to fit, each a path into the model pytree
+      (``"aircraft.aero.Cm_q"``, ``"aircraft.propulsion.max_thrust"``, ``"aircraft.mass"``;
+      a whole array leaf ``"aircraft.aero.Cm"``, fitted element-wise; an index into one,
+      ``"aircraft.aero.Cm[3]"``, ``"aircraft.aero.Cm[2:5]"``, ``"aircraft.inertia[0, 2]"``),
+      a short name (``LinearAero``'s coefficients ``Cm_q``, ``Cl_p``, …, also those of a
+      ``TabulatedAero``'s ``linear`` part; ``mass``, ``reference_area``, ``span``,
+      ``chord``; ``Ixx``, ``Iyy``, ``Izz``, ``Ixz``), or a selector in the
+      ``equinox.tree_at`` style, ``lambda m: (m.aircraft.aero.Cm_q, m.aircraft.aero.CL[0])``,
+      or a list of these. The inertia tensor stays symmetric: (i, j) and (j, i) are one
+      unknown. Only floating-point leaves can be fitted; an unknown path is refused with
+      the nearest valid ones.
+    - ``method``: ``"output_error"`` or ``"equation_error"``.
+    - ``initial``: start values: ``None`` (the model's), ``"equation_error"`` (the
+      ``LinearAero`` coefficients among ``params`` from an equation-error fit), or a dict
+      key → value (a key of ``values``, with a value of its shape, or an element of
+      ``param_names``).
+    - ``signals``: measured signals to fit (default: every one present in all logs that
+      the model predicts — airspeed, alpha, beta, p, q, r, roll, pitch, yaw, v_north,
+      v_east, v_down, ax, ay, az — positions north/east/down/altitude excluded). A
+      signal the model's outputs do not give (a point-mass model has no body rates or
+      attitude) is refused.
+    - ``wind``: a fixed ``jaxaero.wind`` field (default calm).
+    - ``estimate_wind``: add a steady wind (``wind_north``, ``wind_east``,
+      ``wind_down``, m/s, navigation frame) to ``wind`` and fit it.
+    - ``estimate_initial_state``: fit offsets ``initial_<s>`` (``_log<k>`` with several
+      logs) of the initial airspeed, α, β, p, q, r (if the model takes body rates), roll,
+      pitch and yaw (SI) — advisable with noisy logs, whose first sample is not the true
+      state.
+    - ``solver``: an ``optimistix`` least-squares solver of the Gauss–Newton family
+      (default ``optx.LevenbergMarquardt(rtol=1e-4, atol=1e-4)``; ``optx.GaussNewton``,
+      ``optx.Dogleg``), whose tolerances apply to the parameters normalised by their
+      start magnitudes and to the residuals (1e-4 stops far inside the standard errors
+      of any usable fit); or an ``optax.GradientTransformation`` (e.g.
+      ``optax.adam(0.02)``: ``max_iterations`` steps per round on the normalised
+      parameters).
+    - ``adjoint``: how the ODE solve is differentiated: ``diffrax.ForwardMode()``
+      (default; one tangent integration per parameter, the right choice for least
+      squares) or ``diffrax.RecursiveCheckpointAdjoint()`` (reverse mode: one backward
+      pass per *residual*, i.e. per sample and signal, batched; only for short logs; with
+      an optax solver only the gradient is needed, one backward pass).
+    - ``max_iterations``: solver steps per noise round; ``noise_rounds``: most rounds of
+      re-estimating the noise; ``noise_tol``: stop when no noise estimate changes by more
+      than this fraction.
+    - ``rtol``, ``atol``, ``max_steps``: for ``simulate`` (integration tolerances; step
+      budget, default four steps per sample and at least 16 384).
+    - ``dt0``: a fixed integration step, s, instead of the adaptive controller (e.g. the
+      log's sample interval: one Tsit5 step per sample, exact at the inputs' kinks, as
+      the logged inputs are interpolated linearly between samples; about twice as fast;
+      check the accuracy against the adaptive default for fast modes).
+    - ``dtype``: of the data and parameters (default: JAX's default float).
+    - Deprecated (warn; to be removed): ``optimizer`` (``"levenberg_marquardt"``,
+      ``"gauss_newton"``, ``"optax"``), ``tol`` and ``learning_rate`` (use ``solver``),
+      ``jac`` (``"fwd"``, ``"rev"``: use ``adjoint``), ``dt`` (use ``dt0``).
+
+    **Returns:** an ``IdentificationResult``.
+    """
+    solver, adjoint, dt0 = replace_deprecated(
+        solver,
+        adjoint,
+        dt0,
+        optimizer=optimizer,
+        tol=tol,
+        learning_rate=learning_rate,
+        jac=jac,
+        dt=dt,
+    )
+    check_options(solver, adjoint)
+    if method not in METHODS:
+        raise ValueError(f"identify: method must be one of {', '.join(METHODS)}; got {method!r}.")
+    if not isinstance(model, AbstractModel):
+        raise ValueError(
+            "identify: model must be a jaxaero model (a jaxaero.AbstractModel such as "
+            f"jaxaero.SixDofSequential(aircraft)); got {type(model).__name__}."
+        )
+    wind = Calm() if wind is None else wind
+    if not isinstance(wind, AbstractWindField):
+        raise ValueError(
+            f"identify(wind=...) must be a jaxaero.wind field; got {type(wind).__name__}."
+        )
+    if dt0 is not None and not float(dt0) > 0:
+        raise ValueError(
+            f"identify: dt0 (a fixed integration step, s) must be positive; got {dt0}."
+        )
+    if int(noise_rounds) < 1 or int(max_iterations) < 1:
+        raise ValueError("identify: noise_rounds and max_iterations must be at least 1.")
+    logs = _as_logs(logs)
+    layout = layout_of(model, params, logs, estimate_wind, estimate_initial_state)
+    dtype = jnp.result_type(float) if dtype is None else dtype
+
+    if method == "equation_error":
+        return equation_error_result(model, logs, layout, start_values(model, layout, None), wind)
+
+    provided = provided_signals(model, wind)
+    signals = check_signals(
+        logs, default_signals(logs, provided) if signals is None else signals, model, provided
+    )
+    if initial == "equation_error":
+        start = start_values(model, layout, None)
+        ee = regressor_names(model, layout.entries)
+        if ee:
+            values = equation_error(model, logs, list(ee.values()), wind)[0]
+            start = start_values(model, layout, {k: values[n] for k, n in ee.items()})
+    elif initial is None or isinstance(initial, dict):
+        start = start_values(model, layout, initial)
+    else:
+        raise ValueError(
+            "identify(initial=...) must be None, 'equation_error' or a dict key -> value; "
+            f"got {initial!r}."
+        )
+    data = setup(
+        model,
+        logs,
+        layout,
+        start,
+        signals,
+        wind,
+        adjoint,
+        float(rtol),
+        float(atol),
+        max_steps,
+        None if dt0 is None else float(dt0),
+        dtype,
+    )
+    return output_error(
+        data,
+        layout,
+        start,
+        solver,
+        max_iterations=int(max_iterations),
+        noise_rounds=int(noise_rounds),
+        noise_tol=float(noise_tol),
+    )

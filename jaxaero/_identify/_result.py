@@ -1,0 +1,114 @@
+"""``IdentificationResult``: what ``identify`` returns, and how it is assembled."""
+
+from typing import Any
+
+import equinox as eqx
+import numpy as np
+
+from ._layout import Layout
+from ._report import report
+
+
+class IdentificationResult(eqx.Module):
+    """The outcome of ``identify``.
+
+    - ``values``, ``stderr``: dicts parameter → estimate and its standard error
+      (Cramér–Rao bound, see ``identify``), keyed by each item of ``params`` as
+      given (a short name, or a path with its index; a selector's items by the paths
+      of the leaves it picks, e.g. ``"aircraft.aero.Cm[2:5]"``): a float for one
+      element, an array of the selection's shape for several (a whole leaf: the leaf's
+      shape). ``stderr_corrected``: the bound corrected for coloured residuals (output
+      error only, else ``None``). A parameter the logs carry no information on (its
+      sensitivity is exactly zero, e.g. a term the model ignores, such as a
+      ``TabulatedAero``'s ``linear.Cm_alpha``) gets an infinite standard error and keeps
+      its start value.
+    - ``param_names``: the fitted elements, in the order of ``covariance`` and
+      ``correlation`` (p × p arrays): ``"aircraft.aero.Cm[3]"``, ``"aircraft.mass"``,
+      ``"wind_north"``, …; ``param_index``: for each, the key of ``values`` it belongs to
+      and its position in that (flattened) value; ``theta``: the estimates in this order.
+    - ``aircraft``: the fitted ``Aircraft``; ``model``: the fitted model; ``wind``: the
+      wind field used (with the estimated steady wind added, if any).
+    - ``start``: the start values; ``noise_std``: dict signal → estimated measurement
+      noise standard deviation (SI; equation error: per coefficient equation).
+    - ``cost``: ``½ Σ r²`` of the weighted residuals at the solution; ``iterations``:
+      solver steps (all relaxation rounds); ``rounds``: noise-relaxation rounds;
+      ``success``: the solver converged (last round) and every simulation succeeded;
+      ``noise_settled``: the noise estimates changed by less than ``noise_tol`` in the
+      last round (with noise-free data they keep shrinking towards the model error, and
+      this stays false while the estimates are fine).
+    - ``method``, ``signals``; ``fits``: per log, a dict of numpy arrays ``time``,
+      ``measured``, ``predicted``, ``weight`` (n × signals), for ``report``.
+    """
+
+    values: dict
+    stderr: dict
+    param_names: tuple
+    param_index: tuple
+    covariance: np.ndarray
+    correlation: np.ndarray
+    aircraft: Any
+    model: Any
+    wind: Any
+    start: dict
+    noise_std: dict
+    cost: float
+    iterations: int
+    rounds: int
+    success: bool
+    method: str
+    signals: tuple
+    fits: list
+    stderr_corrected: dict | None = None
+    noise_settled: bool = True
+
+    @property
+    def theta(self) -> np.ndarray:
+        """The estimates in ``param_names`` order (p,): the vector ``covariance`` is of."""
+        return np.asarray([np.ravel(self.values[k])[i] for k, i in self.param_index], float)
+
+    def report(self, out_dir=None) -> str:
+        """A text table (estimate, standard error, relative %, start) and fit statistics.
+
+        **Arguments:** ``out_dir``: if given, a folder (created if needed) into which
+        ``fit_log<k>.png`` (measured vs model, one panel per signal) and
+        ``residuals_log<k>.png`` are written for each log.
+
+        **Returns:** the report text.
+        """
+        return report(self, out_dir)
+
+
+def result_from(
+    layout: Layout,
+    theta,
+    covariance: np.ndarray,
+    start,
+    model,
+    covariance_corrected: np.ndarray | None = None,
+    **fields,
+) -> IdentificationResult:
+    """The result of a fit whose estimates are ``theta`` (in ``layout.names`` order) with
+    ``covariance`` (an infinite variance: no information): standard errors and
+    correlation from it, dicts keyed as ``params`` by ``layout``; ``fields``: the rest."""
+    covariance = np.asarray(covariance, float)
+    stderr = np.sqrt(np.clip(np.diag(covariance), 0.0, None))
+    norm = np.where((stderr > 0) & np.isfinite(stderr), stderr, 1.0)
+    corr = np.where(np.isfinite(covariance), covariance, 0.0) / np.outer(norm, norm)
+    blind = ~np.isfinite(stderr)
+    corr[blind, blind] = 1.0
+    corrected = None
+    if covariance_corrected is not None:
+        corrected = layout.by_key(np.sqrt(np.clip(np.diag(covariance_corrected), 0.0, None)))
+    return IdentificationResult(
+        values=layout.by_key(theta),
+        stderr=layout.by_key(stderr),
+        param_names=tuple(layout.names),
+        param_index=layout.index(),
+        covariance=covariance,
+        correlation=corr,
+        aircraft=model.aircraft,
+        model=model,
+        start=layout.by_key(start),
+        stderr_corrected=corrected,
+        **fields,
+    )
