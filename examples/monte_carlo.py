@@ -12,6 +12,7 @@ the solver, per sample).
 """
 
 import argparse
+import math
 
 import jax
 import numpy as np
@@ -32,7 +33,7 @@ def main():
         parser.error("--n must be at least 1")
 
     wind = s.WindDistribution(
-        steady=s.SteadyWind(speed=s.Uniform(0.0, 8.0), direction=s.Uniform(0.0, 360.0)),
+        steady=s.SteadyWind(speed=s.Uniform(0.0, 8.0), direction_rad=s.Uniform(0.0, 2 * math.pi)),
         shear=s.Shear(gradient_north=s.Normal(0.0, 0.005), gradient_east=s.Normal(0.0, 0.005)),
         gust=s.Gust(amplitude=s.Normal(2.0, 1.0), length=s.Uniform(50.0, 150.0),
                     start=s.Uniform(0.5, 2.5)),

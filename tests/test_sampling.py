@@ -29,18 +29,15 @@ FT = 0.3048
 @pytest.fixture(scope="module")
 def everything():
     """The default scenario plus a downburst, so every component is exercised."""
-    base = S.WindDistribution.default()
-    return eqx.tree_at(
-        lambda d: d.downburst,
-        base,
-        S.Downburst(
+    return S.WindDistribution(
+        **S.WindDistribution.default().components(),
+        downburst=S.Downburst(
             S.Normal(1500.0, 300.0),
             S.Normal(0.0, 300.0),
             S.Uniform(5.0, 15.0),
             radius=S.LogNormal(800.0, 0.2),
             z_star=S.TruncatedNormal(200.0, 30.0, 120.0, 300.0),
         ),
-        is_leaf=lambda x: x is None,
     )
 
 
@@ -128,7 +125,7 @@ def test_chunks_equal_one_draw(everything):
     assert len({tuple(k) for k in np.asarray(keys)}) == 16  # one realisation per sample
 
     # a parameter's samples do not depend on which other components are present
-    steady_only = S.WindDistribution(steady=d.steady).sample_parameters(KEY, 16)
+    steady_only = S.WindDistribution(steady=d.components()["steady"]).sample_parameters(KEY, 16)
     np.testing.assert_array_equal(steady_only["wind_speed"], whole["wind_speed"])
 
 
@@ -155,20 +152,26 @@ def test_sample_is_vmapped_field_and_matches_a_loop(everything):
 
 
 @pytest.mark.parametrize(
-    "direction, expected",
+    "degrees, expected",
     [(0.0, (-10.0, 0.0)), (90.0, (0.0, -10.0)), (180.0, (10.0, 0.0)), (270.0, (0.0, 10.0)),
      (45.0, (-10.0 / math.sqrt(2), -10.0 / math.sqrt(2)))],
 )  # fmt: skip
-def test_steady_wind_blows_from_direction(direction, expected):
+def test_steady_wind_blows_from_direction(degrees, expected):
     # meteorological convention: the direction the wind comes FROM, clockwise from north;
-    # a wind from the west (270 deg) has a positive east component (DESIGN.md section 2)
-    d = S.WindDistribution(steady=S.SteadyWind(10.0, direction, vertical=-1.5))
+    # a wind from the west (270 deg) has a positive east component (DESIGN.md section 2).
+    # Radians inside: direction_rad; the old degree-taking direction warns and converts.
+    d = S.WindDistribution(steady=S.SteadyWind(10.0, direction_rad=math.radians(degrees),
+                                               vertical=-1.5))  # fmt: skip
     v = d.field(d.means())(jnp.array([3.0, 4.0, -500.0]), 7.0)
     np.testing.assert_allclose(v, [*expected, -1.5], atol=1e-12)
+    with pytest.warns(DeprecationWarning, match="direction_rad"):
+        old = S.WindDistribution(steady=S.SteadyWind(10.0, degrees, -1.5))
+    np.testing.assert_allclose(old.field(old.means())(jnp.zeros(3), 0.0), v, rtol=1e-15)
 
 
 def test_sampled_steady_wind_and_shear(everything):
-    d = S.WindDistribution(steady=everything.steady, shear=everything.shear)
+    c = everything.components()
+    d = S.WindDistribution(steady=c["steady"], shear=c["shear"])
     params = d.sample_parameters(KEY, 8)
     for i in range(8):
         p = {k: v[i] for k, v in params.items()}
@@ -176,8 +179,8 @@ def test_sampled_steady_wind_and_shear(everything):
         # the steady wind is the wind at the shear's reference altitude: speed and
         # "from" direction recovered from the vector
         np.testing.assert_allclose(jnp.hypot(at_ref[0], at_ref[1]), p["wind_speed"], rtol=1e-12)
-        blows_from = np.degrees(np.arctan2(-at_ref[1], -at_ref[0])) % 360.0
-        np.testing.assert_allclose(blows_from, p["wind_direction"], atol=1e-9)
+        blows_from = np.arctan2(-at_ref[1], -at_ref[0]) % (2 * math.pi)  # radians
+        np.testing.assert_allclose(blows_from, p["wind_direction"], atol=1e-12)
         above = d.field(p)(jnp.array([0.0, 0.0, -1100.0]), 0.0)
         shear = jnp.array([p["shear_north"], p["shear_east"], 0.0])
         np.testing.assert_allclose(above - at_ref, 100.0 * shear, atol=1e-12)
@@ -224,14 +227,14 @@ def test_turbulence_realisations_differ_and_have_the_spectrum_variance(everythin
     # fixed sigma: the samples differ only by their realisation keys
     sigma, n = 1.3, 3000
     turbulence = S.Turbulence(sigma, 300.0, num_modes=32, kappa_range=(0.05, 20.0))
-    d = S.WindDistribution(steady=everything.steady, turbulence=turbulence)
+    d = S.WindDistribution(steady=everything.components()["steady"], turbulence=turbulence)
     params = d.sample_parameters(KEY, n)
     point = jnp.array([250.0, -80.0, -1000.0])
     batch = d.sample(KEY, n)
     turb = jax.jit(jax.vmap(lambda w: w.fields[1](point, 4.0)))(batch)
     assert np.all(np.abs(np.diff(np.asarray(turb), axis=0)).max(axis=1) > 0)
     # frozen pattern advected with each sample's steady wind
-    np.testing.assert_allclose(batch.fields[1].advection_ned, batch.fields[0].velocity_ned)
+    np.testing.assert_allclose(batch.fields[1].advection_n, batch.fields[0].velocity_n)
     np.testing.assert_array_equal(batch.fields[1].sigma, np.full(n, sigma))
     assert np.all(params["turbulence_sigma"] == sigma)
 
@@ -256,7 +259,7 @@ def test_jacfwd_wrt_parameters_matches_central_differences(everything):
     # put the point inside the gust (leading edge at 90 m/s * 10 s = 900 m) and in the
     # downburst's outflow, away from every kink
     params.update(gust_start=jnp.asarray(10.0), gust_length=jnp.asarray(150.0))
-    params.update(wind_speed=jnp.asarray(5.0), wind_direction=jnp.asarray(200.0))
+    params.update(wind_speed=jnp.asarray(5.0), wind_direction=jnp.asarray(math.radians(200.0)))
     key = d.sample_keys(KEY, 1)[0]
     point, t = jnp.array([960.0, 700.0, -150.0]), jnp.asarray(6.0)
 
@@ -316,7 +319,9 @@ def test_config_from_toml():
     altitude = 3048.0
     """
     d = S.WindDistribution.from_config(tomllib.loads(text)["wind"])
-    assert eqx.tree_equal(d.steady, S.WindDistribution.default().steady)
+    # degrees in the TOML, radians inside: 0-360 deg is the default's 0-2 pi rad, exactly
+    default = S.WindDistribution.default().components()["steady"]
+    assert eqx.tree_equal(d.components()["steady"], default)
     assert d.scales()["shear_east"] == 0.0 and d.scales()["shear_north"] == 0.005
     assert d.means()["gust_length"] == 100.0
     np.testing.assert_allclose(d.means()["turbulence_sigma"], 9.4 * FT, rtol=1e-12)
@@ -353,6 +358,7 @@ def _gust(**kw):
          "w.uniform.low: must be a number"),
         (lambda: S.WindDistribution.from_config(_gust(lenght=100.0)),
          "wind.gust.lenght: unknown key; allowed: amplitude, length, start, direction"),
+        (lambda: S.WindDistribution.from_config(_gust(lenght=100.0)), "did you mean 'length'?"),
         (lambda: S.WindDistribution.from_config({"gust": {"amplitude": 1.0}}),
          "wind.gust: missing key(s) length, start"),
         (lambda: S.WindDistribution.from_config({"gale": {}}),
@@ -388,9 +394,75 @@ def _gust(**kw):
         (lambda: S.WindDistribution.default().field({"wind_speed": 1.0}),
          "params is missing wind_direction"),
         (lambda: S.WindDistribution.default().sample_parameters(KEY, 2.5), "n must be"),
+        (lambda: S.WindDistribution(mass=S.Sampled(dict, m=1.0)).field({"mass_m": 1.0}),
+         "the mass family's build returned a dict, not a jaxaero.wind field"),
+        (lambda: S.WindDistribution(a_b=S.Sampled(dict, c=1.0), a=S.Sampled(dict, b_c=1.0)),
+         "a.b_c and a_b.c are both named a_b_c"),
     ],
 )  # fmt: skip
 def test_bad_input_raises_value_error_with_key_path(make, message):
     with pytest.raises(ValueError) as info:
         make()
     assert message in str(info.value), str(info.value)
+
+
+# --------------------------------------------------------------------------- Sampled
+
+
+def _log_shear(speed, direction):
+    """A MIL-F-8785C logarithmic shear, wind from ``direction`` (rad) at 6.096 m."""
+    return W.LogShear(jnp.stack([-speed * jnp.cos(direction), -speed * jnp.sin(direction),
+                                 0.0 * speed]))  # fmt: skip
+
+
+def test_sampled_reports_parameters_and_draws_reproducibly():
+    item = S.Sampled(_log_shear, speed=S.Normal(6.0, 2.0), direction=math.pi)
+    assert item.names == ("speed", "direction")
+    assert item.means() == {"speed": 6.0, "direction": math.pi}
+    assert item.scales() == {"speed": 2.0, "direction": 0.0}
+    assert eqx.tree_equal(item.distributions()["direction"], S.Fixed(math.pi))  # number -> Fixed
+    p = item.sample_parameters(KEY, 8)
+    np.testing.assert_array_equal(p["speed"], item.sample_parameters(KEY, 8)["speed"])
+    assert not np.array_equal(p["speed"], item.sample_parameters(jax.random.key(1), 8)["speed"])
+    np.testing.assert_array_equal(item.sample_parameters(KEY, 3, 5)["speed"], p["speed"][5:])
+    # the same rule as WindDistribution: a family's draws are its parameters' draws there
+    dist = S.WindDistribution(log_shear=item)
+    assert dist.names == ("log_shear_speed", "log_shear_direction")
+    np.testing.assert_array_equal(
+        S.Sampled(dict, log_shear_speed=S.Normal(6.0, 2.0)).sample_parameters(KEY, 8)[
+            "log_shear_speed"
+        ],
+        dist.sample_parameters(KEY, 8)["log_shear_speed"],
+    )
+    batch = item.sample(KEY, 8)  # build(**params) per sample, batched
+    assert isinstance(batch, W.LogShear) and batch.wind_at_reference.shape == (8, 3)
+    np.testing.assert_allclose(batch.wind_at_reference[:, 0], p["speed"], rtol=1e-15)
+
+
+def test_sampled_build_with_a_key_and_any_pytree():
+    def turbulence(sigma, *, key):
+        return W.FrozenTurbulence(key, sigma, 300.0, num_modes=4, kappa_range=(0.05, 20.0))
+
+    item = S.Sampled(turbulence, sigma=S.Uniform(0.5, 1.5))
+    p, keys = item.sample_parameters(KEY, 3), item.sample_keys(KEY, 3)
+    a = item({"sigma": p["sigma"][1]}, keys[1])
+    np.testing.assert_array_equal(a.phase, item({"sigma": p["sigma"][1]}, keys[1]).phase)
+    assert not np.array_equal(a.phase, item({"sigma": p["sigma"][1]}, keys[2]).phase)
+    with pytest.raises(ValueError, match="needs a PRNG key"):
+        item({"sigma": 1.0})
+    # not only wind: a sampled model parameter (any pytree)
+    mass = S.Sampled(lambda mass: {"mass": mass}, mass=S.Normal(870.0, 10.0))
+    assert mass.sample(KEY, 4)["mass"].shape == (4,)
+    with pytest.raises(ValueError, match="'mas' is not a parameter of build; it takes mass"):
+        S.Sampled(lambda mass: mass, mas=1.0)
+    with pytest.raises(ValueError, match="build needs direction"):
+        S.Sampled(_log_shear, speed=1.0)
+
+
+def test_order_survives_a_pytree_round_trip(everything):
+    # JAX rebuilds dicts with sorted keys; the names' order (the sweep's parameter axis) and
+    # the fields' order must not change through jit
+    back = eqx.filter_jit(lambda d: d)(everything)
+    assert back.names == everything.names and tuple(back.families) == tuple(everything.families)
+    item = S.Sampled(dict, zeta=1.0, alpha=2.0)
+    assert jax.tree.unflatten(*reversed(jax.tree.flatten(item))).names == ("zeta", "alpha")
