@@ -13,10 +13,14 @@ from . import solvers as solvers
 from . import wind as wind
 from ._identify import IdentificationResult as IdentificationResult
 from ._identify import identify as identify
+from ._simulate import Trajectory as Trajectory
+from ._simulate import simulate as simulate
 from ._sweep import OUTCOMES as OUTCOMES
 from ._sweep import SweepResult as SweepResult
 from ._sweep import gate_miss as gate_miss
 from ._sweep import sweep as sweep
+from ._trim import TrimResult as TrimResult
+from ._trim import trim as trim
 from .atmosphere import US76 as US76
 from .atmosphere import AbstractAtmosphere as AbstractAtmosphere
 from .atmosphere import AtmosphereState as AtmosphereState
@@ -39,10 +43,6 @@ from .models import SixDofReference as SixDofReference
 from .models import SixDofReferenceState as SixDofReferenceState
 from .models import SixDofSequential as SixDofSequential
 from .models import SixDofState as SixDofState
-from ._simulate import Trajectory as Trajectory
-from ._simulate import simulate as simulate
 from .solvers import UnrolledTsit5 as UnrolledTsit5
-from ._trim import TrimResult as TrimResult
-from ._trim import trim as trim
 
 __version__ = "0.1.0"

@@ -42,3 +42,9 @@ def require_shape(value, shape: tuple[int, ...], what: str) -> None:
     """
     if jnp.shape(value) != shape:
         raise ValueError(f"{what} must have shape {shape}; got shape {jnp.shape(value)}.")
+
+
+def require_type(value, types, what: str, hint: str = "") -> None:
+    """Raise ``ValueError`` ("``what``; got <type>``hint``.") unless ``value`` is a ``types``."""
+    if not isinstance(value, types):
+        raise ValueError(f"{what}; got {type(value).__name__}{hint}.")

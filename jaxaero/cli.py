@@ -139,7 +139,7 @@ def _cpu_devices():
 
 
 def _sweep(args) -> int:
-    from . import scenario as scenario_mod
+    from ._config import _scenario as scenario_mod
 
     if args.print_config:
         if args.config is not None:
@@ -201,7 +201,7 @@ def _sweep(args) -> int:
 
 def _simulate(args) -> int:
     _enable_x64()
-    from . import scenario as scenario_mod
+    from ._config import _scenario as scenario_mod
 
     overrides = {"sweep": {"seed": args.seed}} if args.seed is not None else None
     scen = scenario_mod.load(args.config, overrides=overrides)

@@ -9,6 +9,7 @@ must be set before JAX starts, so it is read from the command line first.
 """
 
 import argparse
+import math
 import os
 import signal
 import sys
@@ -22,7 +23,7 @@ def case():
 
     model = ja.PointMassQuaternion(ja.aircraft.aerobatic())
     wind = s.WindDistribution(
-        steady=s.SteadyWind(speed=s.Uniform(0.0, 6.0), direction=s.Uniform(0.0, 360.0)),
+        steady=s.SteadyWind(speed=s.Uniform(0.0, 6.0), direction_rad=s.Uniform(0.0, 2 * math.pi)),
         gust=s.Gust(amplitude=s.Normal(2.0, 1.0), length=s.Uniform(50.0, 100.0),
                     start=s.Uniform(1.0, 3.0)),
         turbulence=s.Turbulence(sigma=s.Uniform(0.5, 1.5), length_scale=s.Fixed(300.0),

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from jaxaero import scenario
+from jaxaero._config import _scenario as scenario
 from jaxaero.cli import main
 
 PNG = b"\x89PNG\r\n\x1a\n"

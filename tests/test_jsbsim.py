@@ -348,8 +348,7 @@ def differences(jsb, traj):
         altitude=jsb["h"] - np.asarray(traj.altitude) / FT,
         north=(m + h) * (jsb["lat"] - np.asarray(traj.latitude)) / FT,
         east=(n + h) * np.cos(jsb["lat"]) * (jsb["lon"] - np.asarray(traj.longitude)) / FT,
-        velocity=np.stack([jsb["vn"], jsb["ve"], jsb["vd"]], -1)
-        - np.asarray(traj.velocity_o) / FT,
+        velocity=np.stack([jsb["vn"], jsb["ve"], jsb["vd"]], -1) - np.asarray(traj.velocity_o) / FT,
         airspeed=jsb["vtas"] - np.asarray(traj.airspeed) / FT,
     )
 

@@ -91,9 +91,7 @@ def test_euler_and_velocity_give_the_textbook_air_angles(cls):
     euler = np.array([0.7, 0.12, -0.3])
     v_k = np.array([50.0, 20.0, -3.0])
     wind = ja.wind.Constant(velocity_n=(4.0, -6.0, 0.5))
-    y0 = model.initial_state(
-        position_n=(0.0, 0.0, -500.0), velocity_o=v_k, euler=euler, wind=wind
-    )
+    y0 = model.initial_state(position_n=(0.0, 0.0, -500.0), velocity_o=v_k, euler=euler, wind=wind)
     out = outputs_at(model, y0, wind)
     v_a_b = dcm_b_o(*euler) @ (v_k - np.array([4.0, -6.0, 0.5]))
     np.testing.assert_allclose(out.euler, euler, atol=1e-12)

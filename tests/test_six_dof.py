@@ -244,7 +244,9 @@ def test_turning_and_climbing_trims():
     np.testing.assert_allclose(r.bank, np.arctan(70.0 * 0.1 / 9.80665), rtol=0.02)
     climb = ja.trim(model, airspeed=70.0, altitude=1000.0, inclination=0.03)
     np.testing.assert_allclose(climb.residual, 0.0, atol=1e-9)
-    d = model.vector_field(0.0, climb.state, ja.wind.Calm(), ja.controls.ConstantInputs(climb.inputs))
+    d = model.vector_field(
+        0.0, climb.state, ja.wind.Calm(), ja.controls.ConstantInputs(climb.inputs)
+    )
     np.testing.assert_allclose(-d.position[2], 70.0 * np.sin(0.03), rtol=1e-9)
     # A turn beyond the available thrust has no trim, and says so.
     with pytest.raises(ValueError, match="no steady flight"):
@@ -428,10 +430,10 @@ def test_saturation_table_range_flag_and_sideslip_singularity():
     the sequential model stops with an event (not NaN) as β approaches 90°."""
     f16 = ja.aircraft.f16()
     seq = ja.SixDofSequential(f16)
-    y0 = seq.initial_state(
-        position_n=(0.0, 0.0, -3000.0), airspeed=150.0, alpha=0.05, throttle=0.5
-    )
-    hard = ja.controls.ConstantInputs(ja.SixDofInputs(elevator=-1.0, throttle=0.5))  # −57° commanded
+    y0 = seq.initial_state(position_n=(0.0, 0.0, -3000.0), airspeed=150.0, alpha=0.05, throttle=0.5)
+    hard = ja.controls.ConstantInputs(
+        ja.SixDofInputs(elevator=-1.0, throttle=0.5)
+    )  # −57° commanded
     tr = ja.simulate(seq, y0, t1=3.0, ts=jnp.linspace(0.0, 3.0, 31), controls=hard, throw=False)
     np.testing.assert_allclose(tr.inputs.elevator, -25.0 * DEG)
     beyond = np.asarray(tr.alpha) > 45.0 * DEG
@@ -472,9 +474,7 @@ def cuban_inputs():
     man = ja.controls.half_cuban_eight()
     t1 = float(man.times[-1])
     ts = jnp.linspace(0.0, t1, 201)
-    y0 = seq.initial_state(
-        position_n=(0.0, 0.0, -1000.0), airspeed=90.0, alpha=0.04, throttle=1.0
-    )
+    y0 = seq.initial_state(position_n=(0.0, 0.0, -1000.0), airspeed=90.0, alpha=0.04, throttle=1.0)
     tr = ja.simulate(seq, y0, t1=t1, ts=ts, controls=ja.controls.Autopilot(man, seq), **TIGHT)
     return tr, ja.controls.Schedule(ts, tr.inputs)
 
@@ -493,9 +493,7 @@ def test_autopilot_flies_point_mass_manoeuvres(cuban_inputs):
     seq = ja.SixDofSequential(AEROBATIC)
     man = ja.controls.vertical_climb_with_roll()
     t1 = float(man.times[-1])
-    y0 = seq.initial_state(
-        position_n=(0.0, 0.0, -1000.0), airspeed=90.0, alpha=0.04, throttle=1.0
-    )
+    y0 = seq.initial_state(position_n=(0.0, 0.0, -1000.0), airspeed=90.0, alpha=0.04, throttle=1.0)
     ts = jnp.linspace(0.0, t1, 201)
     vr = ja.simulate(seq, y0, t1=t1, ts=ts, controls=ja.controls.Autopilot(man, seq), **TIGHT)
     rolling = (ts > man.times[4]) & (ts < man.times[7])

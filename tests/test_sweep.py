@@ -359,3 +359,23 @@ def test_bad_simulate_options(sweep_case):
     with pytest.raises(ValueError, match="ForwardMode"):
         ja.sweep(model, y0, wind, sensitivities=True,
                  adjoint=diffrax.RecursiveCheckpointAdjoint(), **kw)  # fmt: skip
+
+
+def test_resume_refuses_a_run_begun_in_degrees(sweep_case, tmp_path):
+    """A sweep interrupted before wind directions were sampled in radians (its manifest has no
+    ``angle_unit``) is not resumed into a radian run: its chunks would mix the two units."""
+    model, y0, wind, kw = sweep_case
+    kw = {**_small(kw, n=4), "chunk_size": 2}
+    out = tmp_path / "old.nc"
+
+    def interrupt(chunk, done, n):
+        raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        ja.sweep(model, y0, wind, out=out, callback=interrupt, **kw)
+    path = out.with_name(out.name + ".partial") / "manifest.json"
+    old = json.loads(path.read_text())
+    assert old.pop("angle_unit") == "rad"
+    path.write_text(json.dumps(old))
+    with pytest.raises(ValueError, match=r"different settings \(angle_unit\)"):
+        ja.sweep(model, y0, wind, out=out, resume=True, **kw)

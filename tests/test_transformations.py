@@ -87,9 +87,7 @@ def test_vmap_over_64_wind_fields_equals_loop(make, atol):
         np.testing.assert_allclose(batched.position_n[i], single.position_n, rtol=0, atol=atol)
     # stack() builds the same batch from a list of fields.
     stacked = ja.wind.stack([make(p) for p in params[:4]])
-    np.testing.assert_allclose(
-        jax.vmap(fly)(stacked).position_n, batched.position_n[:4], atol=atol
-    )
+    np.testing.assert_allclose(jax.vmap(fly)(stacked).position_n, batched.position_n[:4], atol=atol)
 
 
 @pytest.mark.parametrize("fixed_step", [True, False], ids=["fixed-step", "adaptive"])

@@ -9,6 +9,8 @@ close match.
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 
+from .. import aircraft, controls, earth, models
+from .._sweep import OUTCOMES as SWEEP_OUTCOMES
 from ._keys import ConfigError, suggestion
 
 
@@ -66,8 +68,6 @@ class Registry:
 
 
 def _aircraft():
-    from .. import aircraft
-
     return [
         Entry("aerobatic", lambda: aircraft.aerobatic, help="the aerobatic aircraft of the paper"),
         Entry(
@@ -77,8 +77,6 @@ def _aircraft():
 
 
 def _models():
-    from .. import models
-
     surfaces = frozenset({"six_dof", "flies_surfaces"})
     return [
         Entry("point_mass", lambda: models.PointMassQuaternion, help="aerodynamic quaternion"),
@@ -95,14 +93,10 @@ def _models():
 
 
 def _earths():
-    from .. import earth
-
     return [Entry("flat", lambda: earth.FlatEarth), Entry("wgs84", lambda: earth.WGS84)]
 
 
 def _maneuvers():
-    from .. import controls
-
     def guidance(name):
         return lambda: getattr(controls, name)
 
@@ -114,9 +108,7 @@ def _maneuvers():
 
 
 def _outcomes():
-    from .._sweep import OUTCOMES
-
-    return [Entry(name, lambda name=name: OUTCOMES[name]) for name in OUTCOMES]
+    return [Entry(name, lambda name=name: SWEEP_OUTCOMES[name]) for name in SWEEP_OUTCOMES]
 
 
 AIRCRAFT = Registry("aircraft", _aircraft)

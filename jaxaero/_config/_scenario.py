@@ -19,9 +19,14 @@ from typing import Any
 import jax.numpy as jnp
 import numpy as np
 
+from .. import controls as controls_mod
+from .._sweep import gate_miss
+from .._trim import trim
+from ..models import PointMassInputs
+from ..sampling import WindDistribution
+from ..sampling._toml import SCHEMAS as WIND_SCHEMAS
 from ._keys import ConfigError, Key, check
 from ._registry import AIRCRAFT, EARTHS, MANEUVERS, MODELS, OUTCOMES
-from ._wind import SCHEMAS as WIND_SCHEMAS
 
 DEFAULT_TOML = """\
 # jaxaero scenario (every key optional; these are the defaults)
@@ -149,8 +154,6 @@ class Scenario:
         return self.model.initial_state(wind=wind_field, **self.initial_kwargs)
 
     def outcomes(self) -> list:
-        from .._sweep import gate_miss
-
         out: list = list(self.settings["sweep"]["outcomes"])
         for i, g in enumerate(self.settings["sweep"]["gates"]):
             out.append((f"gate{i}_miss", gate_miss(g["time"], g["north"], g["east"], g["down"])))
@@ -217,8 +220,6 @@ def _merge(raw: dict) -> dict:
 
 
 def _default_wind_config() -> dict:
-    from ..sampling import WindDistribution
-
     return WindDistribution.default().to_config()
 
 
@@ -252,11 +253,6 @@ def load(path=None, *, overrides: dict | None = None) -> Scenario:
 
 def build(raw: dict) -> Scenario:
     """Build a scenario from a parsed TOML dict (see ``DEFAULT_TOML``)."""
-    from .. import controls as controls_mod
-    from .._trim import trim
-    from ..models import PointMassInputs
-    from ..sampling import WindDistribution
-
     settings = _merge(raw)
     try:
         wind = WindDistribution.from_config(settings["wind"])

@@ -39,7 +39,6 @@ SOURCES = {
 PREDICTABLE = tuple(SOURCES)
 POSITIONS = ("north", "east", "down", "altitude")
 ANGLES = ("roll", "pitch", "yaw")
-ACCELEROMETER = ("ax", "ay", "az")
 # What the initial state is built from, in this order (the first nine can be offset).
 INITIAL = ("airspeed", "alpha", "beta", "p", "q", "r", "roll", "pitch", "yaw")
 

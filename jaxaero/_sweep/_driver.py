@@ -17,6 +17,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from .._checks import require_type
 from ..models import AbstractModel
 from ..sampling import WindDistribution
 from ._flight import (
@@ -180,15 +181,10 @@ def _writer() -> bool:
 
 def _check_sweep(model, wind, n, chunk_size, t0, t1, overwrite, resume):
     """Raise ``ValueError`` for arguments ``sweep`` cannot run with, saying what to pass."""
-    if not isinstance(model, AbstractModel):
-        raise ValueError(
-            f"sweep(model, ...): model must be a jaxaero model; got {type(model).__name__}."
-        )
-    if not isinstance(wind, WindDistribution):
-        raise ValueError(
-            "sweep(..., wind): wind must be a jaxaero.sampling.WindDistribution; got "
-            f"{type(wind).__name__}."
-        )
+    require_type(model, AbstractModel, "sweep(model, ...): model must be a jaxaero model")
+    require_type(
+        wind, WindDistribution, "sweep(..., wind): wind must be a jaxaero.sampling.WindDistribution"
+    )
     if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 1:
         raise ValueError(f"sweep(n=...): the number of samples must be an integer ≥ 1; got {n!r}.")
     if (

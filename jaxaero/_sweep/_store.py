@@ -52,6 +52,9 @@ def manifest(
     return {
         "n": n,
         "chunk_size": chunk_size,
+        # Sampled angles (wind direction) in radians since the sampling rework; a run
+        # begun before it (degrees, no such key) must not be resumed into this one.
+        "angle_unit": "rad",
         "key": [int(x) for x in np.asarray(key)],
         "seed": seed,
         "parameters": list(flight.wind.names),

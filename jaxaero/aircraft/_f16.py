@@ -13,6 +13,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from .._checks import check_positive
+from .._frames import dcm_b_abar, rmatvec3
 from . import _f16_data as data
 from . import _f16_model as book
 from ._aero import AbstractAero, AeroInput, BodyCoefficients
@@ -62,14 +63,12 @@ class F16Aero(AbstractAero):
             smooth=self.smooth,
             tables=self.tables,
         )
-        return BodyCoefficients(c.cx, c.cy, c.cz, c.cl, c.cm, c.cn)
+        return c
 
     def wind_axis_coefficients(self, alpha, beta, mach):
         zero = jnp.zeros_like(jnp.asarray(alpha))
         air = AeroInput(alpha, beta, zero + 100.0, mach, zero, zero, zero, zero, zero, zero, zero)
         c = self.body_coefficients(air, 1.0, 1.0)
-        from .._frames import dcm_b_abar, rmatvec3
-
         f_abar = rmatvec3(dcm_b_abar(alpha, beta), jnp.stack([c.cx, c.cy, c.cz]))
         return -f_abar[0], f_abar[1], -f_abar[2]
 

@@ -36,6 +36,7 @@ import numpy as np
 
 from .._custom_types import Array, ArrayLike, Float, Scalar
 from . import _f16_data as data
+from ._aero import BodyCoefficients
 
 _DampTable = Float[ArrayLike, "9 12"]
 _AlphaTable = Float[ArrayLike, "12"]
@@ -45,7 +46,6 @@ _ThrustTable = Float[ArrayLike, "6 6"]
 
 __all__ = [
     "F16Tables",
-    "F16Coefficients",
     "BOOK_TABLES",
     "damp",
     "cx",
@@ -367,22 +367,6 @@ dndr = _control_table(
 # ---------------------------------------------------------------------------
 
 
-class F16Coefficients(NamedTuple):
-    """Total body-axis aerodynamic coefficients (dimensionless).
-
-    Forces ``X, Y, Z = qbar S (cx, cy, cz)`` along body x (forward), y (right), z
-    (down); moments about the actual centre of gravity ``L = qbar S b cl``,
-    ``M = qbar S cbar cm``, ``N = qbar S b cn``.
-    """
-
-    cx: Array
-    cy: Array
-    cz: Array
-    cl: Array
-    cm: Array
-    cn: Array
-
-
 def f16_aero(
     alpha_deg: Scalar,
     beta_deg: Scalar,
@@ -397,7 +381,7 @@ def f16_aero(
     *,
     smooth: bool = False,
     tables: F16Tables | None = None,
-) -> F16Coefficients:
+) -> BodyCoefficients:
     """Body-axis aerodynamic coefficients of the F-16, with the book's build-up.
 
     With ``dail = ail/20``, ``drdr = rdr/30``, ``b2v = b/(2 VT)``,
@@ -424,7 +408,9 @@ def f16_aero(
     - ``smooth``: C¹ cubic lookups instead of the book's linear ones.
     - ``tables``: an :class:`F16Tables` (default: the book's).
 
-    **Returns:** :class:`F16Coefficients` ``(cx, cy, cz, cl, cm, cn)``.
+    **Returns:** ``BodyCoefficients(cx, cy, cz, cl, cm, cn)``: forces ``X, Y, Z = qbar S
+    (cx, cy, cz)`` along body x, y, z; moments about the actual centre of gravity
+    ``L = qbar S b cl``, ``M = qbar S cbar cm``, ``N = qbar S b cn``.
     """
     t = _tables(tables)
     # One set of weights per argument; tables on the same grids are looked up together.
@@ -452,7 +438,7 @@ def f16_aero(
     c_l = c_l + b2v * (d[4] * r + d[5] * p)
     c_m = c_m + cq * d[6] + c_z * (data.XCGR - xcg)
     c_n = c_n + b2v * (d[7] * r + d[8] * p) - c_y * (data.XCGR - xcg) * data.CBAR_FT / data.B_FT
-    return F16Coefficients(c_x, c_y, c_z, c_l, c_m, c_n)
+    return BodyCoefficients(c_x, c_y, c_z, c_l, c_m, c_n)
 
 
 # ---------------------------------------------------------------------------

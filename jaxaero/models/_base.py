@@ -13,7 +13,7 @@ import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
 
-from .._checks import concrete
+from .._checks import concrete, require_type
 from .._custom_types import Array, Mat3, Scalar, Vec3
 from .._deprecation import deprecated
 from .._frames import (
@@ -627,24 +627,23 @@ def check_airspeed(airspeed: Array, minimum: float, model_name: str) -> Array:
 
 def check_aircraft(aircraft, model_name: str) -> None:
     """A one-line error unless ``aircraft`` is a ``jaxaero.aircraft.Aircraft``."""
-    if not isinstance(aircraft, Aircraft):
-        raise ValueError(
-            f"{model_name}(aircraft, ...) needs a jaxaero.aircraft.Aircraft (e.g. "
-            f"jaxaero.aircraft.aerobatic()); got {type(aircraft).__name__}."
-        )
+    require_type(
+        aircraft,
+        Aircraft,
+        f"{model_name}(aircraft, ...) needs a jaxaero.aircraft.Aircraft (e.g. "
+        "jaxaero.aircraft.aerobatic())",
+    )
 
 
 def default_earth_atmosphere(earth, atmosphere):
     """Defaults ``FlatEarth()`` and ``US76()`` and type checks for model constructors."""
     earth = FlatEarth() if earth is None else earth
     atmosphere = US76() if atmosphere is None else atmosphere
-    if not isinstance(earth, AbstractEarth):
-        raise ValueError(
-            f"earth must be jaxaero.FlatEarth() or jaxaero.WGS84(...); got {type(earth).__name__}."
-        )
-    if not isinstance(atmosphere, AbstractAtmosphere):
-        raise ValueError(
-            "atmosphere must be a jaxaero.AbstractAtmosphere such as jaxaero.US76(); got "
-            f"{type(atmosphere).__name__} (subclass jaxaero.AbstractAtmosphere for your own)."
-        )
+    require_type(earth, AbstractEarth, "earth must be jaxaero.FlatEarth() or jaxaero.WGS84(...)")
+    require_type(
+        atmosphere,
+        AbstractAtmosphere,
+        "atmosphere must be a jaxaero.AbstractAtmosphere such as jaxaero.US76()",
+        " (subclass jaxaero.AbstractAtmosphere for your own)",
+    )
     return earth, atmosphere

@@ -32,7 +32,6 @@ Example::
     # sensitivities: jax.jacfwd(lambda p: outcome(dist.field(p, keys[0])))(params_0)
 """
 
-from .._config._wind import distribution_from_config as distribution_from_config
 from ._distributions import DISTRIBUTIONS as DISTRIBUTIONS
 from ._distributions import AbstractDistribution as AbstractDistribution
 from ._distributions import Fixed as Fixed
@@ -46,4 +45,5 @@ from ._families import Shear as Shear
 from ._families import SteadyWind as SteadyWind
 from ._families import Turbulence as Turbulence
 from ._sampled import Sampled as Sampled
+from ._toml import distribution_from_config as distribution_from_config
 from ._wind_distribution import WindDistribution as WindDistribution

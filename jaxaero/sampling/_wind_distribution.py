@@ -28,6 +28,7 @@ from ._sampled import (
     name_tag,
     sample_keys_of,
 )
+from ._toml import wind_from_config, wind_to_config
 
 #: The built-in families, in the order their fields are summed and their parameters listed.
 ORDER = ("steady", "shear", "gust", "downburst", "turbulence")
@@ -213,8 +214,6 @@ class WindDistribution(eqx.Module):
         degrees. A family built from your own callable is described (its
         build's name and distributions) but cannot be read back.
         """
-        from .._config._wind import wind_to_config
-
         return wind_to_config(self)
 
     @classmethod
@@ -228,9 +227,7 @@ class WindDistribution(eqx.Module):
         path, e.g. ``wind.gust.lenght: unknown key; allowed: amplitude, length,
         ...; did you mean 'length'?``.
         """
-        from .._config._wind import wind_from_config
-
-        return wind_from_config(cfg, where)
+        return wind_from_config(cls, cfg, where)
 
     @classmethod
     def default(cls) -> "WindDistribution":

@@ -11,7 +11,8 @@ wind comes from, clockwise from north) and the library holds in radians.
 import math
 from collections.abc import Mapping
 
-from ..sampling._distributions import (
+from .._config._keys import REQUIRED, ConfigError, Key, check, prefixed, shown, suggestion
+from ._distributions import (
     DISTRIBUTIONS,
     AbstractDistribution,
     Fixed,
@@ -19,7 +20,7 @@ from ..sampling._distributions import (
     plain,
     scaled,
 )
-from ..sampling._families import (
+from ._families import (
     FAMILIES,
     NAMED_DIRECTIONS,
     Downburst,
@@ -28,8 +29,7 @@ from ..sampling._families import (
     SteadyWind,
     Turbulence,
 )
-from ..sampling._sampled import Sampled
-from ._keys import REQUIRED, ConfigError, Key, check, prefixed, shown, suggestion
+from ._sampled import Sampled
 
 _RAD_PER_DEG = math.pi / 180.0
 
@@ -189,15 +189,12 @@ def family_from_config(name: str, cfg, where: str) -> Sampled:
     return _construct(where, constructor, **v)
 
 
-def wind_from_config(cfg, where: str = "wind"):
-    """``WindDistribution`` from the ``[wind]`` table (see ``WindDistribution.from_config``)."""
-    from ..sampling._wind_distribution import WindDistribution
+def wind_from_config(cls, cfg, where: str = "wind"):
+    """A ``cls`` (``WindDistribution``) from the ``[wind]`` table (see its ``from_config``)."""
 
     tables = check(cfg, {name: Key("table", None) for name in SCHEMAS}, where)
     given = {k: v for k, v in tables.items() if v is not None}
-    return WindDistribution(
-        **{k: family_from_config(k, v, f"{where}.{k}") for k, v in given.items()}
-    )
+    return cls(**{k: family_from_config(k, v, f"{where}.{k}") for k, v in given.items()})
 
 
 def _config(dist: AbstractDistribution):
