@@ -85,9 +85,7 @@ def test_galilean_invariance_in_steady_wind(still_cuban):
     tr = ja.simulate(
         FLAT, entry(FLAT, wind=wind), t1=T_CUBAN, ts=ts, wind=wind, controls=CUBAN, **TIGHT
     )
-    np.testing.assert_allclose(
-        tr.position_n, still_cuban.position_n + ts[:, None] * w, atol=1e-6
-    )
+    np.testing.assert_allclose(tr.position_n, still_cuban.position_n + ts[:, None] * w, atol=1e-6)
     np.testing.assert_allclose(tr.airspeed, still_cuban.airspeed, atol=1e-8)
     np.testing.assert_allclose(tr.velocity_o, still_cuban.velocity_o + w, atol=1e-8)
 
@@ -104,9 +102,7 @@ def test_quaternion_model_equals_angle_model_in_varying_wind(earth):
     ts = jnp.linspace(0.0, 14.0, 57)
     q_model = ja.PointMassQuaternion(AEROBATIC, earth=earth)
     a_model = ja.PointMassAngles(AEROBATIC, earth=earth)
-    kw = dict(
-        position_n=(0.0, 0.0, -800.0), airspeed=75.0, course=0.3, inclination=0.05, bank=0.1
-    )
+    kw = dict(position_n=(0.0, 0.0, -800.0), airspeed=75.0, course=0.3, inclination=0.05, bank=0.1)
     tq = ja.simulate(
         q_model, q_model.initial_state(**kw), t1=14.0, ts=ts, wind=wind, controls=TURN, **TIGHT
     )

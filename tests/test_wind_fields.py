@@ -224,9 +224,7 @@ def _families():
         ),
     ]
     for spectrum in ("von_karman", "dryden"):
-        turb = W.FrozenTurbulence(
-            KEY, 1.5, 300.0, advection_n=(10.0, -4.0, 0.5), spectrum=spectrum
-        )
+        turb = W.FrozenTurbulence(KEY, 1.5, 300.0, advection_n=(10.0, -4.0, 0.5), spectrum=spectrum)
         points = [((0.0, 0.0, 0.0), 0.0), ((123.0, -456.0, -789.0), 12.5)]
         # highest wavenumber 1e3/300 = 3.3 rad/m; fd error ~ (k h)^2/6 ~ 2e-12 at h = 1e-6
         cases.append((f"turbulence_{spectrum}", turb, points, 1e-6, 1e-6))
@@ -463,9 +461,7 @@ def test_turbulence_variance_and_spectra(spectrum):
 
 def test_turbulence_is_divergence_free():
     for spectrum in ("von_karman", "dryden"):
-        turb = W.FrozenTurbulence(
-            KEY, 3.0, 533.4, advection_n=(20.0, 0.0, 0.0), spectrum=spectrum
-        )
+        turb = W.FrozenTurbulence(KEY, 3.0, 533.4, advection_n=(20.0, 0.0, 0.0), spectrum=spectrum)
         pts = jax.random.uniform(jax.random.key(3), (100, 3), minval=-5000.0, maxval=5000.0)
         _, grads, _ = _at_points(turb, pts, jnp.full(len(pts), 7.0))
         div = jnp.trace(grads, axis1=1, axis2=2)
