@@ -24,10 +24,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ._simulate import Trajectory
-from ._sweep import dispersion_ellipse as dispersion_ellipse
-from ._sweep import rank_sensitivities as rank_sensitivities
-from ._sweep import success_mask, sweep_dataset
+from .._simulate import Trajectory
+from .._sweep import dispersion_ellipse, rank_sensitivities, success_mask, sweep_dataset
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure

@@ -24,8 +24,8 @@ import abc
 import equinox as eqx
 import jax.numpy as jnp
 
-from ._custom_types import Array, Mat3, Scalar, Vec3
-from ._deprecation import deprecated
+from .._custom_types import Array, Mat3, Scalar, Vec3
+from .._deprecation import deprecated
 
 # WGS-84 (NIMA TR8350.2), with J2 as in DESIGN.md §6 (NESC check cases).
 WGS84_SEMI_MAJOR_AXIS = 6378137.0  # m

@@ -14,8 +14,8 @@ import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
 
-from ._checks import check_positive, concrete
-from ._custom_types import Array, Scalar
+from .._checks import check_positive, concrete
+from .._custom_types import Array, Scalar
 
 # U.S. Standard Atmosphere 1976 (NOAA/NASA/USAF, NOAA-S/T 76-1562), Tables 1 and 4.
 G0 = 9.80665  # m/s², standard gravity
