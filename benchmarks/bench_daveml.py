@@ -21,16 +21,15 @@ Usage::
 """
 
 import argparse
-import time
 from pathlib import Path
 
+import _harness as h
 import jax
 import jax.numpy as jnp
 import numpy as np
 
 import jaxaero as ja
 
-jax.config.update("jax_enable_x64", True)
 DEG = np.pi / 180.0
 
 
@@ -63,28 +62,19 @@ def build(kind: str, data: Path):
 
 def flights(model, y0, controls):
     def fly(wind_ne):
-        wind = ja.wind.Constant(velocity_ned=jnp.concatenate([wind_ne, jnp.zeros(1)]))
+        wind = ja.wind.Constant(velocity_n=jnp.concatenate([wind_ne, jnp.zeros(1)]))
         tr = ja.simulate(model, y0, t1=10.0, wind=wind, controls=controls, throw=False)
-        return tr.position_ned[-1], tr.stats["num_steps"], tr.success
+        return tr.position_n[-1], tr.stats["num_steps"], tr.success
 
     return jax.jit(jax.vmap(fly))
 
 
 def vector_field(model, y0, controls):
     def f(wind_ne):
-        wind = ja.wind.Constant(velocity_ned=jnp.concatenate([wind_ne, jnp.zeros(1)]))
+        wind = ja.wind.Constant(velocity_n=jnp.concatenate([wind_ne, jnp.zeros(1)]))
         return model.vector_field(0.5, y0, wind, controls)
 
     return jax.jit(jax.vmap(f))
-
-
-def best_of(fn, x, count):
-    times = []
-    for _ in range(count):
-        t = time.perf_counter()
-        jax.block_until_ready(fn(x))
-        times.append(time.perf_counter() - t)
-    return min(times), times
 
 
 def main():
@@ -93,6 +83,7 @@ def main():
     parser.add_argument("--n", type=int, default=1000)
     parser.add_argument("--repeat", type=int, default=3)
     args = parser.parse_args()
+    h.configure_jax(1)
     winds = jax.random.uniform(jax.random.PRNGKey(0), (args.n, 2), minval=-10.0, maxval=10.0)
     runs = {}
     for kind in ("hand-written", "DAVE-ML"):
@@ -101,16 +92,14 @@ def main():
         _, steps, ok = jax.block_until_ready(fly(winds))  # compile
         jax.block_until_ready(vf(winds))
         runs[kind] = dict(fly=fly, vf=vf, steps=float(np.mean(steps)), ok=bool(np.all(ok)))
-    times = {k: [] for k in runs}
-    for _ in range(args.repeat):  # interleaved
-        for kind, r in runs.items():
-            times[kind].append(best_of(r["fly"], winds, 1)[0])
+    rounds = h.interleaved({k: (lambda r=r: r["fly"](winds)) for k, r in runs.items()}, args.repeat)
+    times = {k: [x.seconds for x in v] for k, v in rounds.items()}
     print(f"N = {args.n} flights of 10 s, float64, rtol = atol = 1e-6, best of {args.repeat}")
     print(f"{'model':>14} {'flights/s':>10} {'steps':>7} {'µs/step/flight':>15} {'vf µs':>8} ok")
     rate = {}
     for kind, r in runs.items():
         t = min(times[kind])
-        vf_t = best_of(r["vf"], winds, 20)[0] / args.n * 1e6
+        vf_t = h.best_of(r["vf"], winds, min_runs=20, max_runs=20).seconds / args.n * 1e6
         rate[kind] = args.n / t
         per_step = t / args.n / r["steps"] * 1e6
         print(
@@ -120,6 +109,7 @@ def main():
     ratio = rate["hand-written"] / rate["DAVE-ML"]
     verdict = "PASS" if ratio <= 1.5 else "FAIL"
     print(f"hand-written / DAVE-ML throughput: {ratio:.2f}x (target <= 1.5x): {verdict}")
+    print(h.uptime())
 
 
 if __name__ == "__main__":

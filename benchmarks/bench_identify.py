@@ -6,7 +6,7 @@ trimmed level at 60 m/s and 1 000 m (``jaxaero.trim``), flies 60 s of inputs abo
 trim: four 3-2-1-1 elevator sequences (0.015 rad, 0.5 s unit), aileron doublets
 (0.03 rad) and rudder doublets (0.04 rad), in turn, each ramped over 0.1 s. The
 flight is integrated at rtol = atol = 1e-10 and sampled at 50 Hz (3 001 samples), read
-by ideal sensors (``FlightLog.from_trajectory``: accelerometers are the aerodynamic plus
+by ideal sensors (``ja.FlightLog.from_trajectory``: accelerometers are the aerodynamic plus
 thrust force over mass). Gaussian sensor
 noise as in ``tests/test_identify.py`` (airspeed 0.2 m/s; α, β, rates, attitude
 0.003 rad(/s); accelerometers 0.05/0.05/0.1 m/s²).
@@ -15,8 +15,8 @@ noise as in ``tests/test_identify.py`` (airspeed 0.2 m/s; α, β, rates, attitud
 12 signals, the 20 coefficients ``CL0 CL_alpha CL_q CL_de CD0 CD_k Cm0 Cm_alpha Cm_q
 Cm_de`` and ``CY_beta CY_r CY_dr Cl_beta Cl_p Cl_r Cl_da Cn_beta Cn_r Cn_dr`` started
 20 % off the truth, plus the nine initial-state offsets (``--no-initial-state`` drops
-them), with the Jacobian by forward mode (``jac="fwd"``: ``diffrax.ForwardMode``,
-``jax.jacfwd``) and by reverse mode (``jac="rev"``: ``RecursiveCheckpointAdjoint``,
+them), with the Jacobian by forward mode (``adjoint=diffrax.ForwardMode()``,
+``jax.jacfwd``) and by reverse mode (``adjoint=diffrax.RecursiveCheckpointAdjoint()``,
 ``jax.jacrev``). Each is run twice in one process: the first call includes compilation,
 the second (new noise, same shapes) does not.
 
@@ -32,18 +32,15 @@ Run: ``python benchmarks/bench_identify.py [--modes fwd rev] [--no-initial-state
 import argparse
 import time
 
-import jax
+import _harness as h
+import diffrax
+import equinox as eqx
+import jax.numpy as jnp
+import numpy as np
 
-jax.config.update("jax_enable_x64", True)  # a script, not the library
+import jaxaero as ja
 
-import equinox as eqx  # noqa: E402
-import jax.numpy as jnp  # noqa: E402
-import numpy as np  # noqa: E402
-
-import jaxaero as ja  # noqa: E402
-from jaxaero import identify  # noqa: E402
-from jaxaero.controls import Schedule  # noqa: E402
-from jaxaero.io import FlightLog  # noqa: E402
+ADJOINTS = {"fwd": diffrax.ForwardMode(), "rev": diffrax.RecursiveCheckpointAdjoint()}
 
 LONGITUDINAL = [
     "CL0",
@@ -102,7 +99,7 @@ def make_log(duration=60.0):
     ts = np.arange(0.0, duration + 1e-9, 1.0 / 50.0)
     de, da, dr = inputs(ts)
     u = trim.inputs
-    schedule = Schedule(
+    schedule = ja.controls.Schedule(
         ts,
         ja.SixDofInputs(
             float(u.elevator) + de,
@@ -114,7 +111,7 @@ def make_log(duration=60.0):
     traj = ja.simulate(
         model, trim.state, t1=ts[-1], ts=ts, controls=schedule, rtol=1e-10, atol=1e-10
     )
-    clean = FlightLog.from_trajectory(traj)
+    clean = ja.FlightLog.from_trajectory(traj)
     return model, ts, dict(clean.signals)
 
 
@@ -124,7 +121,7 @@ def noisy(ts, signals, seed):
         k: v + NOISE[k] * rng.standard_normal(v.shape) if k in NOISE else v
         for k, v in signals.items()
     }
-    return FlightLog(ts, out)
+    return ja.FlightLog(ts, out)
 
 
 def main():
@@ -141,6 +138,7 @@ def main():
         "--dt", type=float, default=None, help="fixed integration step, s (default adaptive)"
     )
     args = parser.parse_args()
+    h.configure_jax(1)
     t0 = time.perf_counter()
     model, ts, signals = make_log(args.duration)
     print(f"log: {ts.size} samples over {ts[-1]:.0f} s, made in {time.perf_counter() - t0:.1f} s")
@@ -163,14 +161,14 @@ def main():
         for seed in (0, 1):
             log = noisy(ts, signals, seed)
             t1 = time.perf_counter()
-            res = identify(
+            res = ja.identify(
                 start,
                 log,
                 PARAMS,
                 signals=SIGNALS,
                 estimate_initial_state=not args.no_initial_state,
-                jac=mode,
-                dt=args.dt,
+                adjoint=ADJOINTS[mode],
+                dt0=args.dt,
             )
             times.append(time.perf_counter() - t1)
             results.append(res)
@@ -187,6 +185,7 @@ def main():
         "(iters: first/second call; cost = ½Σr² at the ML noise estimates = N·signals/2;"
         " rel err of zero coefficients relative to 0.01)"
     )
+    print(h.uptime())
 
 
 if __name__ == "__main__":

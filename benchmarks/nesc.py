@@ -92,7 +92,7 @@ def ours(tr):
     euler = None if tr.euler is None else np.degrees(np.asarray(tr.euler))
     rates = None if tr.body_rates is None else np.degrees(np.asarray(tr.body_rates))
     return dict(time=np.asarray(tr.ts), position=ecef(lat, lon, np.asarray(tr.altitude) / FT),
-                velocity=np.asarray(tr.velocity_ned), euler=euler, rates=rates)  # fmt: skip
+                velocity=np.asarray(tr.velocity_o), euler=euler, rates=rates)  # fmt: skip
 
 
 def on(run, times):
@@ -150,7 +150,7 @@ def shear_east(r, t, p):
 def simple_case(case, data, refs):
     """(model, y0, wind, controls, t1, rtol, jump_ts) of cases 1-10."""
     models = data / "models"
-    drop = dict(latitude=0.0, longitude=0.0, altitude=30000.0 * FT, velocity_ned=jnp.zeros(3))
+    drop = dict(latitude=0.0, longitude=0.0, altitude=30000.0 * FT, velocity_o=jnp.zeros(3))
     wind = None
     if case in ("1", "2", "3"):
         damping = ("CLP_DAMPING", "CLR_DAMPING", "CMQ_DAMPING", "CNP_DAMPING", "CNR_DAMPING")
@@ -172,7 +172,7 @@ def simple_case(case, data, refs):
     elif case in ("7", "8"):
         s = ja.aircraft.Sphere(mass=SLUG, reference_area=0.1963495 * FT**2, drag_coefficient=0.1)
         model = ja.PointMassQuaternion(s, earth=ja.WGS84(), atmosphere=ja.US76())
-        steady = ja.wind.Constant(velocity_ned=(0.0, 20.0 * FT, 0.0))
+        steady = ja.wind.Constant(velocity_n=(0.0, 20.0 * FT, 0.0))
         wind = steady if case == "7" else ja.wind.Function(shear_east)
         y0 = model.initial_state(**drop, wind=wind)
     else:  # 9, 10: √2000 ft/s at 45° from the vertical, east or north, rates Earth-relative
@@ -180,7 +180,7 @@ def simple_case(case, data, refs):
         model = ja.SixDofReference(daveml(models, "cannonball"), earth=ja.WGS84())
         east = case == "9"
         y0 = model.initial_state(latitude=0.0, longitude=0.0, altitude=0.0,
-                                 velocity_ned=(0.0, v, -v) if east else (v, 0.0, -v),
+                                 velocity_o=(0.0, v, -v) if east else (v, 0.0, -v),
                                  euler=(np.pi / 2 if east else 0.0, 0.0, 0.0),
                                  body_rates=(0.0, 0.0, 0.0))  # fmt: skip
     return model, y0, wind, None, 30.0, 1e-12, None
