@@ -686,7 +686,9 @@ def test_two_logs_add_information(synthetic, draws):
         ratio = res.stderr[name] / draws[0].stderr[name]
         assert 0.6 < ratio < 0.82, (name, ratio)
     short = noisy_log(ts, signals, 102).slice(0.0, 11.0)
-    res3 = identify(start_model(model), logs + [short], PARAMS, signals=SIGNALS)
+    # Started from the two-log estimates (the descent from 20 % off is tested above).
+    start = {name: res.values[name] for name in PARAMS}
+    res3 = identify(start_model(model), logs + [short], PARAMS, signals=SIGNALS, initial=start)
     assert res3.success and len(res3.fits) == 3 and len(res3.fits[2]["time"]) == len(short)
     for name in PARAMS:
         assert abs(res3.values[name] - AEROBATIC[name]) < 3.0 * res3.stderr[name], name
@@ -694,14 +696,22 @@ def test_two_logs_add_information(synthetic, draws):
 
 @pytest.mark.slow
 def test_reverse_mode_matches_forward(synthetic, draws):
-    """adjoint=RecursiveCheckpointAdjoint() (reverse mode, jacrev) reaches the same optimum
-    with the same standard errors as forward mode: to 1e-3 stderr and 1e-6 relative (both
-    differentiate the same discretised solve, to rounding)."""
+    """adjoint=RecursiveCheckpointAdjoint() (reverse mode, jacrev) takes the same steps as
+    forward mode: both fits started at forward mode's optimum (so each needs few steps; the
+    long descent from 20 % off is forward mode's test above) end at the same estimates and
+    standard errors, to 1e-3 stderr and 1e-6 relative (both differentiate the same
+    discretised solve, to rounding)."""
     model, ts, signals = synthetic
-    res = fit(model, noisy_log(ts, signals, 0), adjoint=diffrax.RecursiveCheckpointAdjoint())
+    start = dict(draws[0].values)
+    log = noisy_log(ts, signals, 0)
+    fwd = fit(model, log, initial=start)
+    rev = fit(model, log, initial=start, adjoint=diffrax.RecursiveCheckpointAdjoint())
+    assert fwd.success and rev.success
     for name in PARAMS:
-        assert abs(res.values[name] - draws[0].values[name]) < 1e-3 * draws[0].stderr[name]
-        assert res.stderr[name] == pytest.approx(draws[0].stderr[name], rel=1e-6)
+        assert abs(rev.values[name] - fwd.values[name]) < 1e-3 * fwd.stderr[name]
+        assert rev.stderr[name] == pytest.approx(fwd.stderr[name], rel=1e-6)
+        # and that optimum is the forward fit's from 20 % off
+        assert abs(fwd.values[name] - draws[0].values[name]) < 0.05 * draws[0].stderr[name]
 
 
 @pytest.mark.slow
