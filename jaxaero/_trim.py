@@ -171,49 +171,17 @@ def trim(
             )
         guesses.update(zip(order, map(float, initial_guess), strict=True))
 
-    def point(x):
-        values = {k: jnp.asarray(v, dtype) for k, v in held.items()}
-        values.update({k: x[i] for i, k in enumerate(free)})
-        chi = values.get("course", course_)
-        alpha, beta, bank = values["alpha"], values["beta"], values["bank"]
-        q_o_abar = quat_from_aero_angles(chi, gamma, bank)
-        turn_abar = dcm_from_quat(q_o_abar)[2] * psi_dot  # M_ĀO (0, 0, ψ̇)
-        values["roll_rate"] = turn_abar[0]
-        inputs = model.trim_inputs(values)
-        keywords = {k: values[k] for k in ("alpha", "beta", "roll_rate", "throttle") if k in values}
-        if "body_rates" in model.initial_keywords:
-            keywords.update(body_rates=dcm_b_abar(alpha, beta) @ turn_abar, rates="ned")
-        keywords = {k: v for k, v in keywords.items() if k in model.initial_keywords}
-        state = model.initial_state(
-            position_n=position_n,
-            airspeed=airspeed_,
-            course=chi,
-            inclination=gamma,
-            bank=bank,
-            wind=wind,
-            t0=t0_,
-            **keywords,
-        )
-        residual = model.trim_residual(t0_, state, inputs, wind, psi_dot)
-        if heading is not None:
-            q_o_b = quat_mul(quat_mul(q_o_abar, quat_z(-beta)), quat_y(alpha))
-            yaw = euler_from_quat(q_o_b)[0]
-            residual = jnp.concatenate([residual, _wrap(yaw - heading)[None]])
-        return residual, (state, inputs, values)
-
     x0 = jnp.asarray([guesses[k] for k in free], dtype)
-    n_equations = jax.eval_shape(lambda x: point(x)[0], x0).shape[0]
-    if len(free) > n_equations:
-        raise ValueError(
-            f"trim: {len(free)} unknowns ({', '.join(free)}) but {name} gives {n_equations} "
-            f"equations; hold {len(free) - n_equations} more, e.g. hold={{'beta': 0.0}} "
-            "(coordinated) or {'bank': 0.0, 'aileron': 0.0, 'rudder': 0.0} (wings level)."
-        )
+    held_values = {k: jnp.asarray(v, dtype) for k, v in held.items()}
+    heading_ = None if heading is None else jnp.asarray(heading, dtype)
+    # One compiled program per model structure and set of free unknowns: repeated trims
+    # (another speed, altitude or hold value) reuse it instead of re-tracing the solve.
+    jac0, _, num_steps, residual, state, inputs, values, in_range = _solve(
+        model, wind, position_n, airspeed_, gamma, psi_dot, t0_, course_, heading_,
+        held_values, x0, tuple(free), int(max_steps),
+    )  # fmt: skip
     # At the start values (inputs inside their limits, so no saturation hides a column).
-    _check_determined(jax.jacfwd(lambda x: point(x)[0])(x0), free, held, name)
-    solver = optx.LevenbergMarquardt(rtol=1e-12, atol=1e-12)
-    sol = optx.least_squares(lambda x, _: point(x)[0], solver, x0, max_steps=max_steps, throw=False)
-    residual, (state, inputs, values) = point(sol.value)
+    _check_determined(jac0, free, held, name)
     norm = float(jnp.linalg.norm(residual))
     message = ""
     if not (np.isfinite(norm) and norm < tol):
@@ -221,12 +189,12 @@ def trim(
             f"trim: no steady flight found at airspeed {float(airspeed):.2f} m/s, altitude "
             f"{-float(position_n[2]):.0f} m, inclination {float(gamma):.3f} rad, turn rate "
             f"{float(turn_rate):.3f} rad/s with hold={held} (residual {norm:.3g} after "
-            f"{int(sol.stats['num_steps'])} steps). The aircraft may be below its stall speed, "
+            f"{int(num_steps)} steps). The aircraft may be below its stall speed, "
             "need more thrust than it has, or more control deflection than its limits; try "
             "another speed, another hold, or pass initial_guess=..."
         )
     else:
-        message = _limits_message(model, values, state, inputs, wind, t0_)
+        message = _limits_message(model, values, in_range)
     success = not message
     if not success and throw:
         raise ValueError(message)
@@ -242,6 +210,73 @@ def trim(
         values={k: v for k, v in values.items() if k != "roll_rate"},
         held={k: float(v) for k, v in held.items()},
         message=message,
+    )
+
+
+@eqx.filter_jit
+def _solve(
+    model, wind, position_n, airspeed, gamma, psi_dot, t0, course, heading, held, x0, free,
+    max_steps,
+):  # fmt: skip
+    """The trim solve for the unknowns ``free`` from ``x0``; ``held`` fixes the others.
+
+    **Returns:** the Jacobian at ``x0``, the solution, the solver's steps, the residual,
+    state, inputs and unknowns at the solution, and whether its aerodynamic data are in
+    range (``None`` if the model does not say).
+    """
+
+    def point(x):
+        values = dict(held)
+        values.update({k: x[i] for i, k in enumerate(free)})
+        chi = values.get("course", course)
+        alpha, beta, bank = values["alpha"], values["beta"], values["bank"]
+        q_o_abar = quat_from_aero_angles(chi, gamma, bank)
+        turn_abar = dcm_from_quat(q_o_abar)[2] * psi_dot  # M_ĀO (0, 0, ψ̇)
+        values["roll_rate"] = turn_abar[0]
+        inputs = model.trim_inputs(values)
+        keywords = {k: values[k] for k in ("alpha", "beta", "roll_rate", "throttle") if k in values}
+        if "body_rates" in model.initial_keywords:
+            keywords.update(body_rates=dcm_b_abar(alpha, beta) @ turn_abar, rates="ned")
+        keywords = {k: v for k, v in keywords.items() if k in model.initial_keywords}
+        state = model.initial_state(
+            position_n=position_n,
+            airspeed=airspeed,
+            course=chi,
+            inclination=gamma,
+            bank=bank,
+            wind=wind,
+            t0=t0,
+            **keywords,
+        )
+        residual = model.trim_residual(t0, state, inputs, wind, psi_dot)
+        if heading is not None:
+            q_o_b = quat_mul(quat_mul(q_o_abar, quat_z(-beta)), quat_y(alpha))
+            yaw = euler_from_quat(q_o_b)[0]
+            residual = jnp.concatenate([residual, _wrap(yaw - heading)[None]])
+        return residual, (state, inputs, values)
+
+    n_equations = jax.eval_shape(lambda x: point(x)[0], x0).shape[0]
+    if len(free) > n_equations:
+        raise ValueError(
+            f"trim: {len(free)} unknowns ({', '.join(free)}) but {type(model).__name__} gives "
+            f"{n_equations} equations; hold {len(free) - n_equations} more, e.g. "
+            "hold={'beta': 0.0} (coordinated) or {'bank': 0.0, 'aileron': 0.0, 'rudder': 0.0} "
+            "(wings level)."
+        )
+    jac0 = jax.jacfwd(lambda x: point(x)[0])(x0)
+    solver = optx.LevenbergMarquardt(rtol=1e-12, atol=1e-12)
+    sol = optx.least_squares(lambda x, _: point(x)[0], solver, x0, max_steps=max_steps, throw=False)
+    residual, (state, inputs, values) = point(sol.value)
+    out = model.outputs(t0, state, wind, lambda t, y: inputs)
+    return (
+        jac0,
+        sol.value,
+        sol.stats["num_steps"],
+        residual,
+        state,
+        inputs,
+        values,
+        out.aero_in_range,
     )
 
 
@@ -265,7 +300,7 @@ def _check_determined(jac, free, held, name):
     )
 
 
-def _limits_message(model, values, state, inputs, wind, t0) -> str:
+def _limits_message(model, values, in_range) -> str:
     """Why a converged trim is not a usable one (inputs beyond limits, data out of range)."""
     problems = []
     throttle = values.get("throttle")
@@ -278,8 +313,7 @@ def _limits_message(model, values, state, inputs, wind, t0) -> str:
                 problems.append(
                     f"{surface} {float(values[surface]):.4f} rad beyond ±{float(limits[k]):.4f}"
                 )
-    out = model.outputs(t0, state, wind, lambda t, y: inputs)
-    if out.aero_in_range is not None and not bool(out.aero_in_range):
+    if in_range is not None and not bool(in_range):
         problems.append(f"alpha {float(values['alpha']):.3f} rad outside the aerodynamic data")
     if not problems:
         return ""
