@@ -18,7 +18,8 @@ def test_monte_carlo_example_runs():
     assert out.returncode == 0, out.stderr
     assert "16 flights, 16 succeeded" in out.stdout
     assert "sensitivity of the exit point north" in out.stdout
-    assert "wind_direction" in out.stdout
+    # wind direction is circular: ranked through the wind's north/east components
+    assert "wind_north" in out.stdout or "wind_east" in out.stdout
 
 
 def test_monte_carlo_example_rejects_bad_n():

@@ -84,7 +84,10 @@ def test_chunked_equals_one_shot(written, one_shot):
     """
     a, b = written.dataset, one_shot.dataset
     for name in a.data_vars:
-        np.testing.assert_allclose(a[name].values, b[name].values, rtol=1e-12, err_msg=name)
+        if a[name].dtype.kind in "OUS":  # text (units): equal
+            np.testing.assert_array_equal(a[name].values, b[name].values, err_msg=name)
+        else:
+            np.testing.assert_allclose(a[name].values, b[name].values, rtol=1e-12, err_msg=name)
 
 
 def test_outcomes_match_a_direct_simulation(written, sweep_case):

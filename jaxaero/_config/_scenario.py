@@ -35,7 +35,7 @@ DEFAULT_TOML = """\
 n = 1000                 # number of sampled wind fields
 seed = 0
 chunk_size = 250         # flights per chunk (memory is bounded by it)
-outcomes = ["final_position", "min_altitude", "max_load_factor"]
+outcomes = ["final_north", "final_east", "final_altitude", "min_altitude", "max_load_factor"]
 save_paths = true        # keep each flight's path (for the 3-D bundle plot)
 sensitivities = true     # d outcome / d wind parameter per sample (forward-mode AD, per radian
                          # for the wind direction)
@@ -82,7 +82,7 @@ SWEEP = {
     "chunk_size": Key("int", 250, positive=True),
     "outcomes": Key(
         "list",
-        ["final_position", "min_altitude", "max_load_factor"],
+        ["final_north", "final_east", "final_altitude", "min_altitude", "max_load_factor"],
         items="str",
         choices=OUTCOMES,
         what="outcome",

@@ -22,6 +22,7 @@ class Flight(eqx.Module):
     y0: Any
     wind: WindDistribution
     controls: Any
+    # ``Resolved(name, fn, units, long_name)`` per outcome (``_outcomes.resolve_outcomes``).
     outcome_fns: tuple = eqx.field(static=True)
     # Times as static Python floats: constants in the compiled chunk (traced times made
     # the chunk program ~13 % slower than the same flight with its times closed over).
@@ -62,7 +63,7 @@ class Flight(eqx.Module):
             adjoint=self.adjoint,
             stepsize_controller=self.stepsize_controller,
         )
-        values = tuple(jnp.ravel(jnp.asarray(fn(tr), tr.ts.dtype)) for _, fn in self.outcome_fns)
+        values = tuple(jnp.ravel(jnp.asarray(o.fn(tr), tr.ts.dtype)) for o in self.outcome_fns)
         aux = {"result": result_code(tr.result), "num_steps": tr.stats["num_steps"]}
         if self.save_paths:
             aux["path"] = tr.position_n

@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..sampling._units import UNKNOWN, check_units, ratio
 from ._result_codes import result_name
 
 
@@ -19,7 +20,10 @@ class SweepResult:
     and per outcome, ``result`` (diffrax result code, 0 = success) and
     ``success``; optionally ``path_north/east/down`` (``sample``, ``time``) and
     ``sensitivity`` (``sample``, ``outcome``, ``parameter``) with
-    ``parameter_scale``. Statistics use the successful samples only.
+    ``parameter_scale``. Every variable has ``long_name`` and (a numeric one)
+    ``units``; those of ``sensitivity`` and ``parameter_scale`` differ per entry and
+    are in ``sensitivity_units`` and ``parameter_units``. Statistics use the
+    successful samples only.
     """
 
     def __init__(self, dataset, path: Path | None = None):
@@ -86,43 +90,67 @@ class SweepResult:
         """
         return dispersion_ellipse(self.outcome_matrix([x, y]), confidence)
 
+    def units(self, name: str) -> str:
+        """The units of variable ``name`` (``"m"``, ``"m s-1"``, ``"1"``; ``""`` unknown)."""
+        return units_of(self.dataset, name)
+
     def sensitivity_ranking(self) -> dict[str, list[tuple[str, float]]]:
         """Per outcome, the parameters ranked by mean |d outcome / d parameter| × its std.
 
         In outcome units per standard deviation of the parameter
-        (``jaxaero.plotting.rank_sensitivities``; fixed parameters are left out).
-        Empty if the sweep did not compute sensitivities.
+        (``jaxaero.plotting.rank_sensitivities``; fixed parameters are left out, a
+        circular pair such as wind speed and direction is ranked as its north and east
+        components). Empty if the sweep did not compute sensitivities.
         """
         if "sensitivity" not in self.dataset:
             return {}
         return rank_sensitivities(self.dataset)
 
+    def cartesian_sensitivities(self):
+        """The sensitivities with each polar pair replaced by its components (see the function)."""
+        return cartesian_sensitivities(self.dataset)
+
     def summary(self, top: int = 3) -> str:
-        """A text table: per outcome mean, std, percentiles; failures; top sensitivities."""
+        """A text table: per outcome its units, mean, std, percentiles; failures; top sensitivities.
+
+        Unknown units show as ``?``; a sensitivity is the change of the outcome, in its
+        units, per standard deviation of the parameter.
+        """
         n = self.dataset.sizes["sample"]
         ok = self.success
         lines = [f"{n} flights, {int(ok.sum())} succeeded, {int((~ok).sum())} failed"]
         for name, count in self.failures().items():
             lines.append(f"  failed with {name}: {count}")
+        shown = {name: self.units(name) or "?" for name in self.outcomes}
+        width = max([5, *(len(u) for u in shown.values())])
         if ok.any():
             m = self.outcome_matrix()
             p = np.percentile(m, [1, 50, 99], axis=0)
             header = (
-                f"{'outcome':>18s} {'mean':>11s} {'std':>10s} {'p1':>11s} {'median':>11s} "
-                f"{'p99':>11s}"
+                f"{'outcome':>18s}  {'units':<{width}s} {'mean':>11s} {'std':>10s} {'p1':>11s} "
+                f"{'median':>11s} {'p99':>11s}"
             )
             lines.append(header)
             for i, name in enumerate(self.outcomes):
                 std = m[:, i].std(ddof=1) if len(m) > 1 else 0.0
                 lines.append(
-                    f"{name:>18s} {m[:, i].mean():11.3f} {std:10.3f}"
+                    f"{name:>18s}  {shown[name]:<{width}s} {m[:, i].mean():11.3f} {std:10.3f}"
                     f" {p[0, i]:11.3f} {p[1, i]:11.3f} {p[2, i]:11.3f}"
                 )
         ranking = self.sensitivity_ranking()
         if ranking:
-            lines.append("most sensitive wind parameters (outcome change per std of parameter):")
+            lines.append(
+                "most sensitive wind parameters (outcome change per standard deviation of the "
+                "parameter):"
+            )
+            for magnitude, direction, components, *_ in _polar_pairs(self.dataset, self.parameters):
+                lines.append(
+                    f"  ({magnitude}, {direction}) ranked as the components "
+                    f"{', '.join(components)}: a direction is circular"
+                )
             for name, ranked in ranking.items():
-                best = ", ".join(f"{p} {v:.3g}" for p, v in ranked[:top])
+                unit = "" if shown[name] in ("1", "?") else f" {shown[name]}"
+                best = ", ".join(f"{p} {v:.3g}{unit}" for p, v in ranked[:top])
                 lines.append(f"{name:>18s}: {best}")
         return "\n".join(lines)
 
@@ -178,6 +206,164 @@ def dispersion_ellipse(points, confidence: float = 0.95) -> tuple[np.ndarray, np
     return center, semi_axes, angle
 
 
+def units_of(ds, name: str) -> str:
+    """The ``units`` attribute of ``ds[name]`` if it is one this library reads, else ``""``.
+
+    ``""`` means unknown: the variable has no units, or units not written as a product of
+    powers (``"m s-1"``), whose ratios could not be formed exactly.
+    """
+    if name not in ds.variables:
+        return UNKNOWN
+    try:
+        return check_units(ds[name].attrs.get("units", UNKNOWN), name)
+    except ValueError:
+        return UNKNOWN
+
+
+def _parameter_units(ds, parameters) -> list[str]:
+    """Each parameter's units: from ``parameter_units`` or from the parameter's variable."""
+    if "parameter_units" in ds:
+        given = dict(zip(parameters, np.asarray(ds["parameter_units"].values), strict=True))
+        out = []
+        for p in parameters:
+            try:
+                out.append(check_units(str(given[p]), p))
+            except ValueError:
+                out.append(UNKNOWN)
+        return out
+    return [units_of(ds, p) for p in parameters]
+
+
+def _polar_pairs(ds, parameters) -> list[tuple[str, str, tuple[str, str], float, list[str]]]:
+    """``(magnitude, direction, components, sign, component long names)`` per marked pair.
+
+    A sweep marks the direction of a ``jaxaero.sampling.Polar`` pair with the attributes
+    ``polar_magnitude``, ``polar_components`` and ``polar_sign``.
+    """
+    pairs = []
+    for direction in parameters:
+        attrs = ds[direction].attrs if direction in ds.variables else {}
+        magnitude = attrs.get("polar_magnitude")
+        if magnitude is None or magnitude not in parameters or magnitude not in ds.variables:
+            continue
+        components = tuple(str(attrs["polar_components"]).split())
+        try:
+            long_names = json.loads(attrs.get("polar_long_names", "[]"))
+        except ValueError:
+            long_names = []
+        if len(long_names) != 2:
+            long_names = list(components)
+        pairs.append((magnitude, direction, components, float(attrs["polar_sign"]), long_names))
+    return pairs
+
+
+def cartesian_sensitivities(ds):
+    r"""The sensitivities of a sweep with each circular pair replaced by its components.
+
+    A ``jaxaero.sampling.Polar`` pair (the steady wind's ``wind_speed`` $r$ and
+    ``wind_direction`` $\theta$, marked so in the file) describes the vector
+    $c = s\,r\,(\cos\theta, \sin\theta)$ ($s = -1$: where the wind comes from). A
+    derivative with respect to the circular $\theta$, times its standard deviation, ranks
+    nothing; the chain rule gives the derivative with respect to the components instead:
+
+    $$\frac{\partial o}{\partial c_1} = s\Big(\frac{\partial o}{\partial r}\cos\theta
+      - \frac{\partial o}{\partial \theta}\frac{\sin\theta}{r}\Big),\qquad
+      \frac{\partial o}{\partial c_2} = s\Big(\frac{\partial o}{\partial r}\sin\theta
+      + \frac{\partial o}{\partial \theta}\frac{\cos\theta}{r}\Big)$$
+
+    ($\partial o/\partial(r, \theta)\,J^{-1}$ of the polar map), undefined (NaN) where
+    $r = 0$. Each component's scale is its standard deviation over the samples (the
+    components' distribution has no closed form in general).
+
+    **Arguments:**
+
+    - ``ds``: a sweep dataset (or ``SweepResult``) with ``sensitivity``,
+      ``parameter_scale`` and the parameters' samples.
+
+    **Returns:** an ``xarray.Dataset`` with the sweep's layout: ``sensitivity``
+    (``sample``, ``outcome``, ``parameter``), ``parameter_scale``, ``parameter_units``,
+    ``sensitivity_units`` and ``parameter_long_name`` (``parameter``), the components in
+    the place of their pair (``wind_north``, ``wind_east``), other parameters as they were.
+    A dataset without marked pairs comes back with the same numbers.
+    """
+    import xarray as xr
+
+    ds = sweep_dataset(ds, "cartesian_sensitivities")
+    for name in ("sensitivity", "parameter_scale"):
+        if name not in ds:
+            raise ValueError(
+                f"cartesian_sensitivities: the dataset has no {name!r} variable; run the sweep "
+                "with sensitivities enabled."
+            )
+    sens_da = ds["sensitivity"].transpose("sample", "outcome", "parameter")
+    sens = np.asarray(sens_da.values, dtype=float)
+    parameters = [str(p) for p in sens_da["parameter"].values]
+    outcomes = [str(o) for o in sens_da["outcome"].values]
+    scale = dict(zip(parameters, np.asarray(ds["parameter_scale"].values, float), strict=True))
+    units = dict(zip(parameters, _parameter_units(ds, parameters), strict=True))
+    long_names = {
+        p: ds[p].attrs.get("long_name", p) if p in ds.variables else p for p in parameters
+    }
+    columns = {p: sens[:, :, i] for i, p in enumerate(parameters)}
+    replaced: dict[str, list[str]] = {}
+    for magnitude, direction, components, sign, comp_names in _polar_pairs(ds, parameters):
+        r = np.asarray(ds[magnitude].values, dtype=float)
+        theta = np.asarray(ds[direction].values, dtype=float)
+        g_r, g_theta = columns[magnitude], columns[direction]
+        if units[direction] == "degree":  # a file of degrees: per degree -> per radian
+            theta, g_theta = np.radians(theta), g_theta * (180.0 / np.pi)
+        cos, sin = np.cos(theta)[:, None], np.sin(theta)[:, None]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            per_r = np.where(r[:, None] != 0, g_theta / r[:, None], np.nan)
+        samples = (sign * r * np.cos(theta), sign * r * np.sin(theta))
+        for name, column, values, long_name in zip(
+            components,
+            (sign * (g_r * cos - per_r * sin), sign * (g_r * sin + per_r * cos)),
+            samples,
+            comp_names,
+            strict=True,
+        ):
+            columns[name] = column
+            finite = values[np.isfinite(values)]
+            scale[name] = float(np.std(finite, ddof=1)) if finite.size > 1 else np.nan
+            units[name] = units[magnitude]
+            long_names[name] = long_name
+        first = min(parameters.index(magnitude), parameters.index(direction))
+        replaced[parameters[first]] = list(components)
+        replaced.setdefault(magnitude, [])
+        replaced.setdefault(direction, [])
+    order = [q for p in parameters for q in replaced.get(p, [p])]
+    outcome_units = [units_of(ds, o) for o in outcomes]
+    return xr.Dataset(
+        {
+            "sensitivity": (
+                ("sample", "outcome", "parameter"),
+                np.stack([columns[p] for p in order], axis=-1).reshape(
+                    len(sens), len(outcomes), len(order)
+                ),
+            ),
+            "parameter_scale": ("parameter", np.asarray([scale[p] for p in order], float)),
+            "parameter_units": ("parameter", np.asarray([units[p] for p in order], dtype=str)),
+            "parameter_long_name": (
+                "parameter",
+                np.asarray([long_names[p] for p in order], dtype=str),
+            ),
+            "sensitivity_units": (
+                ("outcome", "parameter"),
+                np.asarray(
+                    [[ratio(u, units[p]) for p in order] for u in outcome_units], dtype=str
+                ).reshape(len(outcomes), len(order)),
+            ),
+            "outcome_units": ("outcome", np.asarray(outcome_units, dtype=str)),
+        },
+        coords={
+            "sample": sens_da["sample"].values,
+            "outcome": outcomes,
+            "parameter": order,
+        },
+    )
+
+
 def rank_sensitivities(ds) -> dict[str, list[tuple[str, float]]]:
     """Rank the sampled parameters by their effect on each outcome.
 
@@ -185,7 +371,11 @@ def rank_sensitivities(ds) -> dict[str, list[tuple[str, float]]]:
     successful samples of ``|∂ outcome_k / ∂ parameter_j| · σ_j``, where ``σ_j``
     is ``ds["parameter_scale"]``: the change of the outcome per standard
     deviation of the parameter, in the outcome's units. Fixed parameters
-    (``σ_j = 0``) are left out: they cause no dispersion.
+    (``σ_j = 0``) are left out: they cause no dispersion. A circular pair marked
+    in the file (the steady wind's speed and direction, ``jaxaero.sampling.Polar``)
+    is ranked as its components (``wind_north``, ``wind_east``: the chain rule of
+    ``cartesian_sensitivities``, σ from the samples), since a derivative per radian
+    of a direction times the direction's σ ranks nothing.
 
     **Arguments:**
 
@@ -194,7 +384,8 @@ def rank_sensitivities(ds) -> dict[str, list[tuple[str, float]]]:
 
     **Returns:** ``{outcome: [(parameter, effect), ...]}``, each list sorted
     by decreasing effect (ties by name; a NaN effect, from a NaN sensitivity of
-    a successful sample, ranks last rather than being averaged away).
+    a successful sample or a wind speed of exactly 0, ranks last rather than being
+    averaged away).
     """
     ds = sweep_dataset(ds, "rank_sensitivities")
     for name in ("sensitivity", "parameter_scale"):
@@ -206,10 +397,12 @@ def rank_sensitivities(ds) -> dict[str, list[tuple[str, float]]]:
     success = success_mask(ds, "rank_sensitivities")
     if not np.any(success):
         raise ValueError("rank_sensitivities: no sample succeeded, so there is nothing to rank.")
-    scale = ds["parameter_scale"]
-    sampled = scale > 0
+    cart = cartesian_sensitivities(ds)
+    scale = cart["parameter_scale"]
+    # NaN scale (a component of a single sample) is kept: it ranks last.
+    sampled = ~(scale <= 0)
     effect = (
-        (abs(ds["sensitivity"]) * scale)
+        (abs(cart["sensitivity"]) * scale)
         .isel(sample=np.flatnonzero(success), parameter=np.flatnonzero(sampled.values))
         .mean("sample", skipna=False)
         .transpose("outcome", "parameter")

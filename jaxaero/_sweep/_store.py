@@ -26,7 +26,9 @@ import diffrax
 import jax
 import numpy as np
 
+from ..sampling._units import UNKNOWN, ratio
 from ._flight import Flight
+from ._outcomes import component_info
 from ._result_codes import codes_json
 
 _MANIFEST = "manifest.json"
@@ -77,7 +79,40 @@ def manifest(
         "atol": flight.atol,
         "max_steps": flight.max_steps,
         "config": json.loads(json.dumps(config, default=str)) if config is not None else None,
+        # The attributes (units, long_name, circular pairs) of each parameter and outcome:
+        # part of the settings, so that a resumed sweep does not mix differently described
+        # chunks.
+        "variables": variable_attrs(flight, outcomes),
     }
+
+
+def variable_attrs(flight: Flight, outcomes: Sequence[str]) -> dict[str, dict]:
+    """``{name: NetCDF attributes}`` of each wind parameter and each scalar outcome.
+
+    ``units`` (CF: ``"m s-1"``, ``"rad"``, ``"1"``; ``""`` unknown) and ``long_name``; the
+    direction of a ``Polar`` pair (``wind_direction``) is marked circular and names its
+    pair: ``circular_period`` (2π rad), ``polar_magnitude``, ``polar_components``,
+    ``polar_sign`` (components = sign × magnitude × (cos, sin) of the direction).
+    """
+    wind = flight.wind
+    units, long_names = wind.units(), wind.long_names()
+    attrs = {name: {"units": units[name], "long_name": long_names[name]} for name in wind.names}
+    for pair in wind.polar():
+        attrs[pair.direction] |= {
+            "circular_period": 2.0 * math.pi,
+            "polar_magnitude": pair.magnitude,
+            "polar_components": " ".join(pair.components),
+            "polar_sign": int(pair.sign),
+            "polar_long_names": json.dumps(pair.component_long_names()),
+        }
+    attrs |= component_info(flight.outcome_fns, list(outcomes))
+    for a in attrs.values():
+        if a["units"] == UNKNOWN:
+            a["comment"] = (
+                "units unknown: give them where the variable is defined (an outcome as "
+                "(name, function, units); a parameter with Sampled(..., units={...}))"
+            )
+    return attrs
 
 
 def file_attrs(manifest: dict) -> dict:
@@ -158,42 +193,106 @@ def chunk_dataset(
 
     ``params`` maps each wind parameter to its values, ``values`` holds the outcomes
     (sample, outcome); the saved paths and sensitivities are stored when ``aux`` has them.
+    Every variable and coordinate has a ``long_name``, every numeric one its ``units``
+    (from the manifest in ``attrs``) except the two whose units differ along an axis:
+    ``parameter_scale`` (units in the text variable ``parameter_units``) and
+    ``sensitivity`` (``sensitivity_units``, exact per outcome and parameter).
     """
     import xarray as xr
 
+    described = json.loads(attrs["manifest"]).get("variables", {}) if "manifest" in attrs else {}
+
+    def about(name: str) -> dict:
+        return described.get(name, {"units": UNKNOWN, "long_name": name})
+
     data = {}
     for name in parameters:
-        data[name] = ("sample", np.asarray(params[name])[:count])
+        data[name] = ("sample", np.asarray(params[name])[:count], about(name))
     for i, name in enumerate(outcomes):
-        data[name] = ("sample", np.asarray(values)[:count, i])
+        data[name] = ("sample", np.asarray(values)[:count, i], about(name))
     code = np.asarray(aux["result"])[:count].astype(np.int32)
+    codes = json.loads(codes_json())
     data["result"] = (
         "sample",
         code,
-        {"description": "diffrax result code; 0 = successful", "codes": codes_json()},
+        {
+            "long_name": "diffrax result code of the flight (0 = successful)",
+            "units": "1",
+            "flag_values": np.asarray([int(c) for c in codes], np.int32),
+            "flag_meanings": " ".join(codes.values()),
+            "codes": codes_json(),
+        },
     )
-    data["success"] = ("sample", (code == 0).astype(np.int8))
-    data["num_steps"] = ("sample", np.asarray(aux["num_steps"])[:count].astype(np.int64))
+    data["success"] = (
+        "sample",
+        (code == 0).astype(np.int8),
+        {
+            "long_name": "whether the flight succeeded (result == 0)",
+            "units": "1",
+            "flag_values": np.asarray([0, 1], np.int8),
+            "flag_meanings": "failed successful",
+        },
+    )
+    data["num_steps"] = (
+        "sample",
+        np.asarray(aux["num_steps"])[:count].astype(np.int64),
+        {"long_name": "number of solver steps of the flight", "units": "1"},
+    )
     coords = {
-        "sample": np.arange(start, start + count),
-        "parameter": list(parameters),
-        "outcome": list(outcomes),
+        "sample": (
+            "sample",
+            np.arange(start, start + count),
+            {"long_name": "sample index (its draw depends on the key and it alone)", "units": "1"},
+        ),
+        "parameter": ("parameter", list(parameters), {"long_name": "sampled wind parameter"}),
+        "outcome": ("outcome", list(outcomes), {"long_name": "outcome of a flight"}),
     }
     if "path" in aux:
         path = np.asarray(aux["path"])[:count]
-        coords["time"] = ("time", np.asarray(ts), {"units": "s"})
+        coords["time"] = (
+            "time",
+            np.asarray(ts),
+            {"units": "s", "long_name": "time of the saved flight path"},
+        )
         for i, comp in enumerate(("north", "east", "down")):
-            data[f"path_{comp}"] = (("sample", "time"), path[:, :, i], {"units": "m"})
+            data[f"path_{comp}"] = (
+                ("sample", "time"),
+                path[:, :, i],
+                {"units": "m", "long_name": f"flight path, {comp} position (navigation frame)"},
+            )
+    parameter_units = [about(n)["units"] for n in parameters]
     if "sensitivity" in aux:
         data["sensitivity"] = (
             ("sample", "outcome", "parameter"),
             np.asarray(aux["sensitivity"])[:count],
-            {"description": "d outcome / d parameter, by forward-mode AD through the solver"},
+            {
+                "long_name": "sensitivity of each outcome to each wind parameter",
+                "description": "d outcome / d parameter, by forward-mode AD through the solver",
+                "ancillary_variables": "sensitivity_units",
+                "comment": "units differ per (outcome, parameter): see sensitivity_units",
+            },
+        )
+        data["sensitivity_units"] = (
+            ("outcome", "parameter"),
+            np.asarray(
+                [[ratio(about(o)["units"], u) for u in parameter_units] for o in outcomes],
+                dtype=str,
+            ).reshape(len(outcomes), len(parameters)),
+            {"long_name": "units of each sensitivity: outcome units per parameter unit"},
         )
     data["parameter_scale"] = (
         "parameter",
         np.asarray([scales[n] for n in parameters], float),
-        {"description": "standard deviation of each parameter's distribution"},
+        {
+            "long_name": "standard deviation of each parameter's distribution",
+            "ancillary_variables": "parameter_units",
+            "comment": "in each parameter's units: see parameter_units",
+        },
+    )
+    data["parameter_units"] = (
+        "parameter",
+        np.asarray(parameter_units, dtype=str).reshape(len(parameters)),
+        {"long_name": "units of each wind parameter"},
     )
     return xr.Dataset(data, coords=coords, attrs=attrs)
 

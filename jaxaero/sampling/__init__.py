@@ -15,7 +15,11 @@ r"""Distributions over wind fields (or any pytree), for Monte Carlo sweeps.
 
 Units are the library's: SI and **radians** (the steady wind's direction,
 where it comes from, is ``direction_rad``, so sensitivities are per radian).
-Degrees appear only in the TOML (``[wind.steady] direction``).
+Degrees appear only in the TOML (``[wind.steady] direction``). Each parameter
+carries its unit as a CF string (``units()``: ``"m s-1"``, ``"rad"``; ``""``
+unknown) and a description (``long_names()``), which sweeps write to their
+result files; ``Polar`` marks a (speed, direction) pair, whose direction is
+circular, so that sweeps rank the vector's components instead.
 
 Sample ``i`` depends on ``(key, i)`` only: ``k_i = jax.random.fold_in(key, i)``
 is split into a parameter key and a realisation key, and each parameter draws
@@ -44,6 +48,8 @@ from ._families import Gust as Gust
 from ._families import Shear as Shear
 from ._families import SteadyWind as SteadyWind
 from ._families import Turbulence as Turbulence
+from ._sampled import Polar as Polar
 from ._sampled import Sampled as Sampled
 from ._toml import distribution_from_config as distribution_from_config
+from ._units import check_units as check_units
 from ._wind_distribution import WindDistribution as WindDistribution

@@ -35,7 +35,7 @@ from ._distributions import (
     scaled,
     support_or_none,
 )
-from ._sampled import Sampled
+from ._sampled import Polar, Sampled
 
 # --------------------------------------------------------------------------- steady
 
@@ -71,6 +71,11 @@ def SteadyWind(speed, direction=_DEGREES, vertical=0.0, *, direction_rad=None) -
     - ``direction``: deprecated: the same direction in **degrees** (as before
       issue 13); converted to radians with a ``DeprecationWarning``.
 
+    Speed and direction are a ``Polar`` pair (components ``north``, ``east``;
+    ``wind_north``, ``wind_east`` in a ``WindDistribution``): the direction is
+    circular, so sweeps rank the sensitivity to the wind's north and east
+    components, not to the direction.
+
     The TOML form (``[wind.steady]``) keeps ``direction`` in degrees.
     """
     if direction is not _DEGREES:
@@ -92,6 +97,13 @@ def SteadyWind(speed, direction=_DEGREES, vertical=0.0, *, direction_rad=None) -
         )
     return Sampled(
         SteadyBuild(),
+        units={"speed": "m s-1", "direction": "rad", "down": "m s-1"},
+        long_names={
+            "speed": "steady wind speed (horizontal)",
+            "direction": "direction the steady wind blows from, clockwise from north",
+            "down": "steady wind, down component",
+        },
+        polar=Polar("speed", "direction", blows_from=True, long_name="steady wind velocity"),
         speed=as_distribution(speed, "SteadyWind", "speed"),
         direction=as_distribution(direction_rad, "SteadyWind", "direction_rad"),
         down=as_distribution(vertical, "SteadyWind", "vertical"),
@@ -131,6 +143,11 @@ def Shear(gradient_north=0.0, gradient_east=0.0, reference_altitude=1000.0) -> S
     """
     return Sampled(
         ShearBuild(reference_altitude),
+        units={"north": "s-1", "east": "s-1"},
+        long_names={
+            "north": "north wind change per metre of climb",
+            "east": "east wind change per metre of climb",
+        },
         north=as_distribution(gradient_north, "Shear", "gradient_north"),
         east=as_distribution(gradient_east, "Shear", "gradient_east"),
     )
@@ -237,6 +254,12 @@ def Gust(
     require_positive_support(length, "Gust", "length")
     return Sampled(
         GustBuild(direction, component, speed, encounter_speed),
+        units={"amplitude": "m s-1", "length": "m", "start": "s"},
+        long_names={
+            "amplitude": "gust amplitude",
+            "length": "gust length (whole 1-cos)",
+            "start": "gust encounter time",
+        },
         amplitude=as_distribution(amplitude, "Gust", "amplitude"),
         length=length,
         start=as_distribution(start, "Gust", "start"),
@@ -246,6 +269,15 @@ def Gust(
 # --------------------------------------------------------------------------- downburst
 
 DOWNBURST_NAMES = ("north", "east", "max_outflow", "radius", "z_star", "epsilon")
+DOWNBURST_UNITS = dict.fromkeys(DOWNBURST_NAMES, "m") | {"max_outflow": "m s-1"}
+DOWNBURST_LONG_NAMES = {
+    "north": "downburst axis, north position",
+    "east": "downburst axis, east position",
+    "max_outflow": "downburst maximum outflow",
+    "radius": "downburst downdraft radius",
+    "z_star": "downburst outflow height scale",
+    "epsilon": "downburst boundary layer depth",
+}
 
 
 class DownburstBuild(eqx.Module):
@@ -290,7 +322,7 @@ def Downburst(north, east, max_outflow, radius=1000.0, z_star=200.0, epsilon=30.
             f"boundary layer lies inside the outflow); epsilon reaches {eps[1]}, z_star goes "
             f"down to {z[0]}."
         )
-    return Sampled(DownburstBuild(), **d)
+    return Sampled(DownburstBuild(), units=DOWNBURST_UNITS, long_names=DOWNBURST_LONG_NAMES, **d)
 
 
 # --------------------------------------------------------------------------- turbulence
@@ -378,7 +410,16 @@ def Turbulence(
     require_positive_support(sigma, "Turbulence", "sigma")
     require_positive_support(length_scale, "Turbulence", "length_scale")
     build = TurbulenceBuild(form, num_modes, kappa_range)
-    return Sampled(build, sigma=sigma, length_scale=length_scale)
+    return Sampled(
+        build,
+        units={"sigma": "m s-1", "length_scale": "m"},
+        long_names={
+            "sigma": "turbulence rms velocity per component",
+            "length_scale": "turbulence integral length scale",
+        },
+        sigma=sigma,
+        length_scale=length_scale,
+    )
 
 
 def _mil_spec(intensity: str, altitude: float, **kwargs) -> Sampled:

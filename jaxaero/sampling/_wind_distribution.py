@@ -19,6 +19,7 @@ from ..wind import AbstractWindField, Calm, Constant
 from ._distributions import AbstractDistribution, Fixed, Normal, Uniform
 from ._families import FAMILIES, Gust, Shear, SteadyWind, Turbulence
 from ._sampled import (
+    Polar,
     Sampled,
     check_n,
     draw,
@@ -96,6 +97,15 @@ class WindDistribution(eqx.Module):
                         "rename one family."
                     )
                 seen[full] = f"{family}.{p}"
+        for pair in self.polar():
+            for full in pair.components:
+                if full in seen:
+                    raise ValueError(
+                        f"WindDistribution: the component {full} of the polar pair "
+                        f"({pair.magnitude}, {pair.direction}) is also the name of "
+                        f"{seen[full]}; rename one."
+                    )
+                seen[full] = f"a component of ({pair.magnitude}, {pair.direction})"
 
     @property
     def families(self) -> dict[str, Sampled]:
@@ -205,6 +215,30 @@ class WindDistribution(eqx.Module):
     def scales(self) -> dict[str, float]:
         """The standard deviation of each parameter's distribution (0 for ``Fixed``)."""
         return moments(self.distributions())[1]
+
+    def units(self) -> dict[str, str]:
+        """The unit of each parameter (``"m s-1"``, ``"rad"``; ``""`` where unknown)."""
+        return {
+            parameter_name(family, p): u
+            for family, item in self.families.items()
+            for p, u in item.units().items()
+        }
+
+    def long_names(self) -> dict[str, str]:
+        """A description of each parameter (its name where its family gives none)."""
+        return {
+            parameter_name(family, p): (text if text != p else parameter_name(family, p))
+            for family, item in self.families.items()
+            for p, text in item.long_names().items()
+        }
+
+    def polar(self) -> tuple[Polar, ...]:
+        """The ``Polar`` pairs of every family, with the names sweeps use (``wind_north``)."""
+        return tuple(
+            pair.renamed(lambda name, family=family: parameter_name(family, name))
+            for family, item in self.families.items()
+            for pair in item.polar()
+        )
 
     def to_config(self) -> dict:
         """Plain Python (TOML-serialisable): ``{"steady": {...}, "gust": {...}, ...}``.
