@@ -12,7 +12,10 @@ plots in ``sweep_plots/``. ``jaxaero sweep --print-config`` prints that
 scenario as TOML, to edit into your own ``--config`` file.
 
 Exit status 0 on success; on a refusal or an error, one line on stderr saying
-why, and status 1 (2 for a malformed command line).
+why, and status 1 (2 for a malformed command line). Ctrl-C: one line saying how many
+flights are saved and that ``--resume`` finishes the sweep; status 130.
+
+The help texts (``jaxaero sweep --help``) are plain text: no reStructuredText markup.
 """
 
 from __future__ import annotations
@@ -26,27 +29,34 @@ from pathlib import Path
 import jax
 
 from ._simulate import simulate
-from ._sweep import OUTCOMES, result_code, result_name, sweep
+from ._sweep import OUTCOMES, SweepInterrupted, result_code, result_name, sweep
 from .plotting import plot_sweep, plot_trajectory
 
-_COMMANDS = {  # name: (help, description)
+_COMMANDS = {  # name: (help, description, epilog), plain text (argparse prints it as is)
     "sweep": (
         "Monte Carlo sweep of a maneuver through sampled wind fields",
         "Fly a maneuver through N sampled wind fields; write a NetCDF result file, a summary "
         "and plots. With no arguments: the built-in Half-Cuban Eight scenario.",
+        "Progress goes to stderr: a line while the flight program compiles, then a bar on a "
+        "terminal, or else a line every tenth of the flights or 10 s. Finished chunks are "
+        "saved in OUT.partial as they finish; after Ctrl-C or a crash, rerun the same command "
+        "with --resume to fly only the rest. On a CPU-only machine the sweep uses one XLA "
+        "device per core (set XLA_FLAGS=--xla_force_host_platform_device_count=K to choose K).",
     ),
     "simulate": (
         "fly one flight of a scenario and plot it",
         "Fly the scenario once, through the mean of its wind distribution (one turbulence "
         "realisation from the seed), print its outcomes and plot it.",
+        "The scenario is the one jaxaero sweep flies (--config FILE, or the built-in one; "
+        "jaxaero sweep --print-config prints it).",
     ),
 }
 
 
 def _scenario_parser(sub, name: str) -> argparse.ArgumentParser:
     """The subcommand ``name`` of ``_COMMANDS``, on a scenario read from ``--config``."""
-    summary, description = _COMMANDS[name]
-    p = sub.add_parser(name, help=summary, description=description)
+    summary, description, epilog = _COMMANDS[name]
+    p = sub.add_parser(name, help=summary, description=description, epilog=epilog)
     p.add_argument("--config", type=Path, help="scenario TOML file (default: built-in scenario)")
     return p
 
@@ -60,7 +70,9 @@ def _sweep_parser(sub):
     p.add_argument("--chunk-size", type=int, help="flights per chunk (overrides [sweep])")
     p.add_argument("--overwrite", action="store_true", help="replace an existing result file")
     p.add_argument("--resume", action="store_true", help="finish an interrupted sweep")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument(
+        "--no-progress", action="store_true", help="no progress on stderr (bar or lines)"
+    )
     p.add_argument("--print-config", action="store_true", help="print the scenario TOML and exit")
     p.add_argument("--coordinator", help="HOST:PORT of process 0 (jax.distributed)")
     p.add_argument("--num-processes", type=int, help="number of processes (jax.distributed)")
@@ -176,7 +188,7 @@ def _sweep(args) -> int:
         out=out,
         overwrite=args.overwrite,
         resume=args.resume,
-        progress=False if args.no_progress else None,
+        progress=not args.no_progress,
         **scen.sweep_kwargs(),
     )
     elapsed = time.perf_counter() - t
@@ -191,9 +203,14 @@ def _sweep(args) -> int:
         )
     print(f"results: {out}")
     if plot_dir is not None:
-        written = plot_sweep(
-            result.dataset, plot_dir, prefix=out.stem, overwrite=args.overwrite or args.resume
-        )
+        try:
+            written = plot_sweep(
+                result.dataset, plot_dir, prefix=out.stem, overwrite=args.overwrite or args.resume
+            )
+        except KeyboardInterrupt:
+            raise KeyboardInterrupt(
+                f"interrupted while plotting; {out} is complete; rerun with --resume to plot it"
+            ) from None
         for p in written:
             print(f"plot: {p}")
     return 0
@@ -237,6 +254,13 @@ def _simulate(args) -> int:
     return 0 if bool(tr.success) else 1
 
 
+def _interrupted(e: KeyboardInterrupt) -> str:
+    """What a Ctrl-C kept and how to finish, in the command line's option names."""
+    if isinstance(e, SweepInterrupted):
+        return e.describe(resume="--resume", overwrite="--overwrite")
+    return str(e) or "interrupted"
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(
         prog="jaxaero", description="Differentiable flight simulation through wind, in JAX."
@@ -254,8 +278,8 @@ def main(argv=None) -> int:
         return 2
     try:
         return int(args.func(args) or 0)
-    except KeyboardInterrupt:
-        print("jaxaero: interrupted", file=sys.stderr)
+    except KeyboardInterrupt as e:
+        print(f"jaxaero: {_interrupted(e)}", file=sys.stderr)
         return 130
     except (ValueError, FileExistsError, FileNotFoundError, RuntimeError, OSError) as e:
         message = " ".join(str(e).split())

@@ -1,5 +1,6 @@
 """The ``jaxaero`` command line: the default scenario end to end, refusals and bad input."""
 
+import re
 import shutil
 import subprocess
 import sys
@@ -10,6 +11,7 @@ import pytest
 import xarray as xr
 
 from jaxaero._config import _scenario as scenario
+from jaxaero._sweep._store import Store
 from jaxaero.cli import main
 
 PNG = b"\x89PNG\r\n\x1a\n"
@@ -70,6 +72,91 @@ def test_resume_of_complete_result_reprints_it(default_run, capsys):
                  str(plots), "--resume", "--no-progress"])  # fmt: skip
     assert code == 0
     assert "6 flights, 6 succeeded" in capsys.readouterr().out
+
+
+CHEAP = """
+[sweep]
+outcomes = ["min_altitude", "max_load_factor"]
+save_paths = false
+sensitivities = false
+
+[maneuver]
+name = "level"
+duration = 2.0
+
+[solver]
+num_times = 11
+
+[wind.steady]
+speed = {uniform = {low = 0.0, high = 8.0}}
+direction = {uniform = {low = 0.0, high = 360.0}}
+"""
+
+
+def test_interrupted_sweep_says_what_is_saved_and_resume_finishes(tmp_path, monkeypatch, capsys):
+    """Ctrl-C while chunk 1 is written: the message names the flights of chunk 0 (counted in
+    its file) and the chunk folder; --resume then ends with an uninterrupted run's data.
+
+    A short level flight through a steady wind; the three runs share one loaded scenario
+    (the loader memoised), so that the scenario's trim and the flight program run and
+    compile once.
+    """
+    config = tmp_path / "cheap.toml"
+    config.write_text(CHEAP)
+    load, loaded = scenario.load, {}
+
+    def memoised(path, overrides=None):
+        key = (str(path), repr(overrides))
+        if key not in loaded:
+            loaded[key] = load(path, overrides=overrides)
+        return loaded[key]
+
+    monkeypatch.setattr(scenario, "load", memoised)
+
+    def argv(out):
+        return ["sweep", "--config", str(config), "--n", "6", "--chunk-size", "3", "--out",
+                str(out), "--plots", "", "--no-progress"]  # fmt: skip
+
+    assert main(argv(tmp_path / "whole.nc")) == 0
+    out, partial = tmp_path / "cut.nc", tmp_path / "cut.nc.partial"
+    real = Store.write_chunk
+
+    def write(self, index, ds):
+        if index == 1:
+            raise KeyboardInterrupt
+        real(self, index, ds)
+
+    monkeypatch.setattr(Store, "write_chunk", write)
+    capsys.readouterr()
+    assert main(argv(out)) == 130
+    err = capsys.readouterr().err
+    assert not out.exists()
+    assert sorted(p.name for p in partial.glob("chunk_*.nc")) == ["chunk_000000.nc"]
+    saved = xr.load_dataset(partial / "chunk_000000.nc").sizes["sample"]
+    assert 0 < saved < 6
+    assert err == (
+        f"jaxaero: interrupted; {saved} of 6 flights are saved in {partial}; rerun with "
+        "--resume to finish\n"
+    )
+    monkeypatch.setattr(Store, "write_chunk", real)
+    assert main([*argv(out), "--resume"]) == 0
+    assert not partial.exists()
+    with xr.open_dataset(out) as a, xr.open_dataset(tmp_path / "whole.nc") as b:
+        assert set(a.data_vars) == set(b.data_vars)
+        for name in a.data_vars:
+            np.testing.assert_array_equal(a[name].values, b[name].values, err_msg=name)
+
+
+@pytest.mark.parametrize("command", ["sweep", "simulate"])
+def test_help_is_plain_text(command, capsys):
+    """--help prints no reStructuredText (``literals``, :func:`roles`, `links`_)."""
+    with pytest.raises(SystemExit) as exit_:
+        main([command, "--help"])
+    assert exit_.value.code == 0
+    text = capsys.readouterr().out
+    assert text.startswith(f"usage: jaxaero {command}")
+    assert "`" not in text and not re.search(r":[a-z]+:", text), text
+    assert "--config" in text
 
 
 @pytest.mark.parametrize(

@@ -1,7 +1,9 @@
 from ._driver import sweep as sweep
 from ._outcomes import OUTCOMES as OUTCOMES
 from ._outcomes import gate_miss as gate_miss
+from ._progress import SweepInterrupted as SweepInterrupted
 from ._result import SweepResult as SweepResult
+from ._result import cartesian_sensitivities as cartesian_sensitivities
 from ._result import dispersion_ellipse as dispersion_ellipse
 from ._result import rank_sensitivities as rank_sensitivities
 from ._result import success_mask as success_mask

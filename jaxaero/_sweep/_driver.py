@@ -8,7 +8,6 @@ gathered (the chunks joined into one dataset or file).
 import contextlib
 import dataclasses
 import math
-import sys
 from collections.abc import Callable, Mapping
 from pathlib import Path
 
@@ -31,6 +30,7 @@ from ._flight import (
     to_host,
 )
 from ._outcomes import component_names, resolve_outcomes
+from ._progress import Progress, SweepInterrupted, hint_cores
 from ._result import SweepResult
 from ._store import Store, chunk_dataset, disk_error, file_attrs, manifest
 
@@ -88,11 +88,13 @@ def sweep(
     - ``key``: integer seed or ``jax.random.PRNGKey``. Sample *i* depends only on
       ``(key, i)``, so the result does not depend on ``chunk_size`` or on the devices.
     - ``controls``: as for ``simulate`` (schedule, autopilot, constant inputs).
-    - ``outcomes``: built-in names (``OUTCOMES``: ``"final_position"``,
-      ``"min_altitude"``, ``"max_load_factor"``, …) and/or ``(name, fn)`` pairs or a
-      dict ``name -> fn(trajectory)`` returning a scalar or a vector (flattened to
-      ``name_0``, ``name_1``, …). Default: final position, minimum altitude,
-      maximum load factor. Outcomes of a failed flight are NaN.
+    - ``outcomes``: built-in names (``OUTCOMES``: ``"final_altitude"``,
+      ``"min_altitude"``, ``"max_load_factor"``, …; each with its units), ``(name, fn)``
+      or ``(name, fn, units[, long_name])`` tuples, or a dict ``name -> fn`` or
+      ``name -> (fn, units[, long_name])``; ``fn(trajectory)`` returns a scalar or a
+      vector (flattened to ``name_0``, ``name_1``, …). Units are CF strings (``"m"``,
+      ``"m s-1"``, ``"1"``), unknown (``""``) if not given. Default: final north, east and
+      altitude, minimum altitude, maximum load factor. Outcomes of a failed flight are NaN.
     - ``ts``: save times (default 201 points over ``[t0, t1]``); extrema and the
       saved paths use them.
     - ``save_paths``: also keep each flight's position at ``ts``.
@@ -106,7 +108,10 @@ def sweep(
       existing file unless ``overwrite``; ``resume`` continues an interrupted sweep
       from ``out.partial`` (or returns ``out`` if it is complete), after checking that
       the settings match.
-    - ``progress``: show a progress bar (default: when stderr is a terminal).
+    - ``progress``: report on stderr (default ``None``, as ``True``): one line while the
+      chunk program compiles, then a progress bar when stderr is a terminal, otherwise
+      a plain line (``sweep: 400/1000 flights (40 %) in 12 s, ETA 18 s``) every tenth of
+      the flights or 10 s. Rate and ETA leave compilation out. ``False``: nothing.
     - ``callback(chunk_index, samples_done, n)``: called after each finished chunk.
     - ``solver``, ``rtol``, ``atol``, ``max_steps``, ``stepsize_controller``, ``dt0``,
       ``adjoint``: passed to ``simulate`` unchanged (e.g.
@@ -116,17 +121,29 @@ def sweep(
       other works). They are part of the settings a resumed sweep must match.
     - ``devices``: devices to shard each chunk over (default ``jax.devices()``: all
       devices of all processes). With several processes every process must call
-      ``sweep`` with the same arguments; process 0 writes ``out``.
+      ``sweep`` with the same arguments; process 0 writes ``out``. JAX makes one CPU
+      device unless ``XLA_FLAGS=--xla_force_host_platform_device_count=K`` is set before
+      it starts (the command line sets one per core); on one CPU device of a many-core
+      machine ``sweep`` warns once, saying so (pass ``devices`` to silence it).
     - ``config``: a JSON-serialisable description stored in the file and checked on
       resume (the command line stores its whole TOML configuration here).
 
     **Returns:** a ``SweepResult`` (``.dataset``, ``.summary()``, statistics).
+
+    **Raises:** ``SweepInterrupted`` (a ``KeyboardInterrupt``) on Ctrl-C, saying how many
+    flights are saved in ``out.partial`` and that ``resume=True`` finishes the sweep.
     """
     _check_sweep(model, wind, n, chunk_size, t0, t1, overwrite, resume)
     _check_simulate_options(solver, stepsize_controller, adjoint, dt0, sensitivities)
     key, seed = _key_and_seed(key)
     outcome_fns = resolve_outcomes(outcomes)
+    default_devices = devices is None
     devices = list(jax.devices() if devices is None else devices)
+    report = Progress(int(n), show=(progress is None or bool(progress)) and _writer())
+    if _will_fly(out, overwrite, resume):
+        if default_devices:
+            hint_cores()
+        report.compiling(len(devices))
     dtype = state_dtype(y0, wind, key)
     ts = jnp.linspace(t0, t1, 201, dtype=dtype) if ts is None else jnp.asarray(ts, dtype)
     flight = Flight(
@@ -165,9 +182,16 @@ def sweep(
     done = _chunks_done(store, plan.num_chunks)
     if done is None:
         return SweepResult.open(store.out) if _writer() else SweepResult(None, store.out)
-    show = (progress if progress is not None else sys.stderr.isatty()) and _writer()
-    kept = _run(plan, store, done, sharding=sample_sharding(devices), show=show, callback=callback)
-    return _gather(plan, store, kept)
+    try:
+        kept = _run(plan, store, done, devices, report=report, callback=callback)
+        return _gather(plan, store, kept)
+    except KeyboardInterrupt as e:
+        raise _interrupted(plan, store, done).with_traceback(e.__traceback__) from None
+
+
+def _will_fly(out, overwrite: bool, resume: bool) -> bool:
+    """Whether the sweep flies (not when ``out`` exists: complete, resumed, or refused)."""
+    return out is None or overwrite or not Path(out).exists()
 
 
 def _writer() -> bool:
@@ -312,8 +336,21 @@ def _chunks_done(store: Store | None, num_chunks: int) -> np.ndarray | None:
     return None if status[-1] == 1 else status[:-1].astype(bool)
 
 
+def _saved(plan: _Plan, done: np.ndarray) -> int:
+    """The number of flights in the chunks ``done``."""
+    return int(sum(plan.count(i) for i in range(plan.num_chunks) if done[i]))
+
+
+def _interrupted(plan: _Plan, store: Store | None, done: np.ndarray) -> SweepInterrupted:
+    """What a Ctrl-C leaves: the flights in the chunk files written (``done``), and where."""
+    if store is None:
+        return SweepInterrupted(0, plan.n, None)
+    out_exists = _writer() and store.out.exists()
+    return SweepInterrupted(_saved(plan, done), plan.n, store.partial, out_exists)
+
+
 def _run(
-    plan: _Plan, store: Store | None, done: np.ndarray, *, sharding, show: bool, callback
+    plan: _Plan, store: Store | None, done: np.ndarray, devices, *, report: Progress, callback
 ) -> list:
     """Fly the chunks not ``done``; each is written to ``store`` (or kept, returned) at once.
 
@@ -322,21 +359,24 @@ def _run(
     ever running (several programs with cross-device collectives in flight at once can
     starve each other of XLA:CPU threads). With several processes the gather is itself a
     collective, so chunks go strictly one at a time.
+
+    ``done`` is updated as chunks are written (it says what an interrupt leaves on disk).
+    The first chunk's call compiles the program; ``report`` starts its clock after it.
     """
     kept = []
-    bar = _progress_bar(plan.n, show)
-    bar.update(int(sum(plan.count(i) for i in range(plan.num_chunks) if done[i])))
+    sharding = sample_sharding(devices)
 
     def finish(index: int, outputs):
         _write(plan, store, index, outputs, kept, int(done.sum()))
         done[index] = True
-        bar.update(plan.count(index))
+        report.update(plan.count(index))
         if callback is not None:
             callback(index, plan.start(index) + plan.count(index), plan.n)
 
     single = jax.process_count() == 1
     pending = None
-    with contextlib.closing(bar):
+    first = True
+    with contextlib.closing(report):
         for i in range(plan.num_chunks):
             if done[i]:
                 continue
@@ -346,6 +386,9 @@ def _run(
             if pending is not None:
                 jax.block_until_ready(pending[1])
             outputs = run_chunk(plan.flight, params, keys)
+            if first:
+                report.started(_saved(plan, done))
+                first = False
             if pending is not None:
                 finish(*pending)
             pending = (i, outputs)
@@ -390,22 +433,6 @@ def _write(plan: _Plan, store: Store | None, index: int, outputs, kept: list, nu
             error = RuntimeError("sweep: process 0 could not write the results.")
     if error is not None:
         raise error
-
-
-class _NoBar:
-    def update(self, k):
-        pass
-
-    def close(self):
-        pass
-
-
-def _progress_bar(total: int, show: bool):
-    if not show:
-        return _NoBar()
-    from tqdm.auto import tqdm
-
-    return tqdm(total=total, unit="flight", desc="sweep", dynamic_ncols=True)
 
 
 # --------------------------------------------------------------------------------------
