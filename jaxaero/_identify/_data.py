@@ -6,12 +6,21 @@ masked (``log.mask[name]`` false) get weight 0 in the residuals; they are never
 interpolated. Inputs must be valid at every sample used: the simulation needs them.
 """
 
+import warnings
+
 import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
 
 from ..controls import Schedule
+
+
+class IdentificationWarning(UserWarning):
+    """A fit that ran but whose data or outcome looks wrong (``identify`` says what, and
+    what to do): a first sample that does not continue into the next ones, a model that
+    does not follow a log from its first samples, a simulation that failed."""
+
 
 # Where each predictable signal comes from: the model's ``Outputs`` (the fields of
 # ``Trajectory``) and the component of a vector field. Names are ``jaxaero.io.FlightLog``'s.
@@ -174,9 +183,10 @@ def check_signals(logs, signals, model, provided) -> tuple[str, ...]:
     return signals
 
 
-def log_data(log, k: int, model, signals, dtype) -> LogData:
-    """The arrays of one log (see ``LogData``); ``ValueError`` if something needed is missing."""
-    check_inputs(log, k, model)
+def _initial_sample(log, k: int, model) -> tuple[int, list, list]:
+    """The first sample at which the initial state can be built, and its sources: the
+    ``INITIAL`` signals (zeros for those the model does not use) and north/east/down,
+    each as (values, valid); a ``ValueError`` if something needed is missing."""
     time = np.asarray(log.time, float)
     used = initial_signals(model)
     missing = [n for n in used if not _has(log, n)]
@@ -214,6 +224,14 @@ def log_data(log, k: int, model, signals, dtype) -> LogData:
             f"identify: {_label(log, k)} has fewer than two samples after its first complete "
             "initial state."
         )
+    return i0, init, pos
+
+
+def log_data(log, k: int, model, signals, dtype) -> LogData:
+    """The arrays of one log (see ``LogData``); ``ValueError`` if something needed is missing."""
+    check_inputs(log, k, model)
+    time = np.asarray(log.time, float)
+    i0, init, pos = _initial_sample(log, k, model)
     sl = slice(i0, None)
     inputs = {}
     for name in model.input_names:
@@ -251,3 +269,132 @@ def log_data(log, k: int, model, signals, dtype) -> LogData:
         schedule=schedule,
         initial=jnp.asarray(initial, dtype),
     )
+
+
+# --- the first sample ---------------------------------------------------------------------
+
+JUMP_SIGMAS = 10.0  # a jump this many times the signal's scatter is flagged
+LEADING_SAMPLES = 5  # how many leading samples are examined
+MAD_TO_SIGMA = 1.4826  # median absolute deviation -> standard deviation (Gaussian noise)
+# Linear least squares through samples i+1 ... i+4, extrapolated back to i: y[i] is
+# predicted as y[i+1] + (y[i+2] − y[i+4])/2 (noise: the difference has 1.58 σ).
+_BACK = np.array([1.0, -1.0, -0.5, 0.0, 0.5])
+
+
+def _back_differences(values, valid, angle: bool) -> tuple[np.ndarray, np.ndarray]:
+    """Each sample minus what the next four extrapolate back to (angles unwrapped), and
+    where all five are valid."""
+    y = np.where(valid, values, 0.0)
+    if angle:
+        y = np.unwrap(y)
+    n = y.size - _BACK.size + 1
+    d = sum(c * y[i : i + n] for i, c in enumerate(_BACK))
+    ok = np.logical_and.reduce([valid[i : i + n] for i in range(_BACK.size)])
+    return d, ok
+
+
+def first_sample_jumps(log, k: int, model, signals) -> tuple[int, int, list]:
+    """Signals whose first samples do not continue into the next ones.
+
+    The initial state is taken from a log's first complete sample (index ``i0``). A row
+    logged before a trim (α, pitch, throttle still 0) or before the sensors settled jumps
+    against its successors: the straight line through the next four samples extrapolates
+    back far from it. Each of the first ``LEADING_SAMPLES`` samples is compared with that
+    extrapolation, and the difference judged against the signal's own sample-to-sample
+    scatter, the same difference at every later sample: their robust standard deviation
+    (from the median absolute deviation; 1.58 σ for white noise of σ), or 3/10 of their
+    99th percentile where that is larger (so that the manoeuvres of a noise-free log are
+    no false alarm). A sample is flagged where some signal jumps by more than
+    ``JUMP_SIGMAS`` times its scatter; at a flagged sample, every signal that jumps by
+    more than half that is named. Checked: the initial-state signals, the fitted
+    ``signals`` and the model's inputs.
+
+    **Returns:** ``(i0, first_good, jumps)``: the first complete sample, the one after
+    the last flagged sample (``i0`` if none), and per named signal a tuple
+    ``(name, time, value, extrapolated, ratio)`` of its last jump (``ratio``: the jump
+    over the scatter).
+    """
+    i0, _, _ = _initial_sample(log, k, model)
+    time = np.asarray(log.time, float)[i0:]
+    names = dict.fromkeys(
+        [*initial_signals(model), *signals, *(n for n in model.input_names if n in log.signals)]
+    )
+    found = {}
+    for name in names:
+        if not _has(log, name):
+            continue
+        values, valid = _signal(log, name)
+        values, valid = values[i0:], valid[i0:]
+        d, ok = _back_differences(values, valid, name in ANGLES)
+        reference = np.abs(d[LEADING_SAMPLES:][ok[LEADING_SAMPLES:]])
+        if reference.size < 8:
+            continue
+        scatter = MAD_TO_SIGMA * float(np.median(reference))
+        floor = 1e-9 + 1e-7 * float(np.mean(np.abs(values[valid])))
+        limit = max(scatter, float(np.percentile(reference, 99)) * 3.0 / JUMP_SIGMAS, floor)
+        lead = min(LEADING_SAMPLES, d.size)
+        ratio = np.where(ok[:lead], np.abs(d[:lead]) / limit, 0.0)
+        found[name] = (ratio, values[:lead], values[:lead] - d[:lead])
+    flagged = [
+        j for j in range(LEADING_SAMPLES) if any(r[j] > JUMP_SIGMAS for r, _, _ in found.values())
+    ]
+    if not flagged:
+        return i0, i0, []
+    # Where one signal jumps, a coincident jump of others is evidence at a lower bar.
+    jumps = []
+    for name, (ratio, values, back) in found.items():
+        at = [j for j in flagged if ratio[j] > JUMP_SIGMAS / 2]
+        if at:
+            j = at[-1]
+            jumps.append((name, float(time[j]), float(values[j]), float(back[j]), float(ratio[j])))
+    return i0, i0 + flagged[-1] + 1, jumps
+
+
+def _bound(first: float, second: float) -> str:
+    """The shortest decimal between ``first`` and ``second``, nearest ``first`` among
+    those as short (a time for a ``log.slice`` to print)."""
+    low, high = min(first, second), max(first, second)
+    for digits in range(1, 18):
+        for t in (first, second):
+            text = f"{t:.{digits}g}"
+            if low <= float(text) <= high:
+                return text
+    return repr(first)
+
+
+def check_first_samples(logs, model, signals) -> None:
+    """An ``IdentificationWarning`` for each log whose first samples jump against the next
+    ones (``first_sample_jumps``), naming the signals and the ``log.slice`` that drops them.
+
+    A warning, not an error: the fit goes on (from the first complete sample), and says
+    afterwards whether the model could follow the log from it
+    (``IdentificationResult.diagnostics``); real data may also start with a step input.
+    To make it an error: ``warnings.simplefilter("error", IdentificationWarning)``.
+    """
+    for k, log in enumerate(logs):
+        i0, first_good, jumps = first_sample_jumps(log, k, model, signals)
+        if not jumps:
+            continue
+        time = np.asarray(log.time, float)
+        detail = ", ".join(
+            f"{name} = {value:.4g} at t = {t:.6g} s where the next samples extrapolate back "
+            f"to {back:.4g} ("
+            + (f"{ratio:.0f}" if ratio < 1e4 else "over 10000")
+            + " times its sample-to-sample scatter)"
+            for name, t, value, back, ratio in sorted(jumps, key=lambda j: -j[4])
+        )
+        count = first_good - i0
+        what = "a sample" if count == 1 else f"{count} samples"
+        # Any t0 after the last dropped sample and t1 from the last sample on will do.
+        dt = time[first_good] - time[first_good - 1]
+        t0 = _bound(time[first_good], time[first_good] - 0.5 * dt)
+        t1 = _bound(time[-1], time[-1] + 0.5 * (time[-1] - time[-2]))
+        warnings.warn(
+            f"identify: {_label(log, k)} starts with {what} that do"
+            + ("es" if count == 1 else "")
+            + f" not continue into the next ones (logged before a trim?): {detail} (SI "
+            f"units). The initial state is taken from t = {time[i0]:.6g} s; to start after "
+            f"the jump, fit log.slice({t0}, {t1}).",
+            IdentificationWarning,
+            stacklevel=3,
+        )

@@ -9,11 +9,18 @@ import optimistix as optx
 
 from ..models import AbstractModel
 from ..wind import AbstractWindField, Calm
-from ._data import check_signals, default_signals, provided_signals
+from ._data import (
+    _label,
+    check_first_samples,
+    check_signals,
+    default_signals,
+    provided_signals,
+)
 from ._equation import equation_error, equation_error_result, regressor_names
 from ._layout import layout_of, start_values
 from ._options import DEFAULT_ADJOINT, DEFAULT_SOLVER, check_options, replace_deprecated
 from ._output import output_error, setup
+from ._residuals import check_initial_states
 from ._result import IdentificationResult
 
 METHODS = ("output_error", "equation_error")
@@ -70,8 +77,9 @@ def identify(
       with the log's inputs, and the misfit between measured and predicted signals,
       each weighed by its measurement noise, is minimised; the noise is estimated along
       (maximum likelihood with an unknown diagonal noise covariance). Standard errors are
-      the Cramér–Rao bounds, ``stderr_corrected`` those corrected for coloured residuals
-      (Morelli & Klein, JGCD 20(1), 1997).
+      the Cramér–Rao bounds (``stderr``, which assume white noise), ``stderr_corrected``
+      those corrected for coloured residuals (Morelli & Klein, JGCD 20(1), 1997): the
+      ones to quote where they differ markedly, as the report does.
     - **Equation error** (``method="equation_error"``): linear least squares of the force
       and moment coefficients derived from the measured states on the regressors of
       ``LinearAero``. Fast, needs no simulation, but biased by noise in the regressors:
@@ -142,6 +150,26 @@ def identify(
       ``"gauss_newton"``, ``"optax"``), ``tol`` and ``learning_rate`` (use ``solver``),
       ``jac`` (``"fwd"``, ``"rev"``: use ``adjoint``), ``dt`` (use ``dt0``).
 
+    **Diagnostics** (output error), so that a fit that fails says why:
+
+    - Before fitting, each log's first samples are compared with the ones after them
+      (``_data.first_sample_jumps``): a first sample that jumps against what the next
+      ones extrapolate back to, by many times the signal's own sample-to-sample noise
+      (a row logged before a trim, with α, pitch, throttle still 0), gets an
+      ``IdentificationWarning`` (a ``UserWarning``) naming the log, the signals and the
+      ``log.slice(t0, t1)`` that drops it. A warning, not an error, as real data may
+      start in a step input; ``warnings.simplefilter("error", IdentificationWarning)``
+      makes it one.
+    - An initial state the model cannot start from (``|β| ≥ max_sideslip``, an
+      airspeed below ``min_airspeed``), as logged or at the start values of the
+      offsets, is a ``ValueError`` before anything is compiled. A solver's trial step
+      to such a state is not simulated but rejected (its residuals are the largest).
+    - After the fit, a simulation that failed, or a model that does not follow a log
+      from its first samples (residuals there many times the log's noise), is listed in
+      the result's ``diagnostics`` (and warned), makes ``success`` false, and heads the
+      report in place of a cost; noise that could not be estimated is in
+      ``noise_capped`` (NaN in ``noise_std``).
+
     **Returns:** an ``IdentificationResult``.
     """
     solver, adjoint, dt0 = replace_deprecated(
@@ -184,6 +212,7 @@ def identify(
     signals = check_signals(
         logs, default_signals(logs, provided) if signals is None else signals, model, provided
     )
+    check_first_samples(logs, model, signals)
     if initial == "equation_error":
         start = start_values(model, layout, None)
         ee = regressor_names(model, layout.entries)
@@ -211,6 +240,8 @@ def identify(
         None if dt0 is None else float(dt0),
         dtype,
     )
+    labels = [_label(log, k) for k, log in enumerate(logs)]
+    check_initial_states(data, labels)
     return output_error(
         data,
         layout,
@@ -219,4 +250,5 @@ def identify(
         max_iterations=int(max_iterations),
         noise_rounds=int(noise_rounds),
         noise_tol=float(noise_tol),
+        labels=labels,
     )

@@ -22,6 +22,8 @@ residual autocorrelation ``R_vv``; for white residuals it equals the plain bound
 sampling error).
 """
 
+import warnings
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -29,7 +31,7 @@ import optax
 import optimistix as optx
 
 from . import _residuals as rs
-from ._data import ANGLES, log_data
+from ._data import ANGLES, MAD_TO_SIGMA, IdentificationWarning, log_data
 from ._layout import Layout
 from ._params import INITIAL_STATE_SCALES, WIND_NAMES, extra_scale, plan, scale_of
 from ._result import IdentificationResult, result_from
@@ -73,11 +75,17 @@ def setup(
         atol=atol,
         max_steps=int(max_steps),
         dt0=dt0,
+        offsets_fitted=bool(np.any(offset_index >= 0)),
     )
 
 
-def _noise_std(setup, errors) -> np.ndarray:
-    """ML noise standard deviation per signal from the residuals of all logs (floored)."""
+NOISE_CAP = 1e6  # the weight's σ of a signal whose residuals are not finite (no estimate)
+
+
+def _noise_std(setup, errors) -> tuple[np.ndarray, np.ndarray]:
+    """ML noise standard deviation per signal from the residuals of all logs (floored),
+    and whether it is an estimate: a signal with a residual that is not finite (its
+    simulation failed) gets ``NOISE_CAP``, which weighs it out of the next round."""
     num = sum(
         np.sum(np.asarray(d.weight) * np.asarray(e) ** 2, axis=(0, 1))
         for e, d in zip(errors, setup.groups, strict=True)
@@ -85,8 +93,10 @@ def _noise_std(setup, errors) -> np.ndarray:
     den = sum(np.sum(np.asarray(d.weight), axis=(0, 1)) for d in setup.groups)
     scale = sum(np.sum(np.abs(np.asarray(d.measured)), axis=(0, 1)) for d in setup.groups)
     floor = 1e-9 + 1e-7 * scale / np.maximum(den, 1.0)
-    sigma = np.sqrt(num / np.maximum(den, 1.0))
-    return np.where(np.isfinite(sigma), np.maximum(sigma, floor), 1e6)
+    with np.errstate(invalid="ignore", over="ignore"):
+        sigma = np.sqrt(num / np.maximum(den, 1.0))
+    estimated = np.isfinite(sigma)
+    return np.where(estimated, np.maximum(sigma, floor), NOISE_CAP), estimated
 
 
 def difference_noise_std(setup) -> np.ndarray:
@@ -137,7 +147,9 @@ def _colored_correction(setup, errors, jac_rows, sigma, m_inv) -> np.ndarray:
         for k in range(n_logs):
             # r = w (y − ŷ)/σ, so ∂r/∂θ = −w S/σ and H = R⁻¹ S = −(∂r/∂θ)/σ.
             h = -jr[k] / sigma[None, :, None]
-            v = w[k] * e[k]
+            # The residuals the solver saw: FAILED (in σ) where the prediction is not finite.
+            with np.errstate(invalid="ignore"):
+                v = np.where(np.isfinite(e[k]), w[k] * e[k], w[k] * rs.FAILED * sigma)
             size = 2 * n
             fh = np.fft.rfft(h, n=size, axis=0)
             fv = np.fft.rfft(v, n=size, axis=0)
@@ -145,6 +157,86 @@ def _colored_correction(setup, errors, jac_rows, sigma, m_inv) -> np.ndarray:
             n_valid = max(float(w[k].any(axis=1).sum()), 1.0)
             b += c.T @ c / n_valid
     return m_inv @ b @ m_inv
+
+
+START_SAMPLES = 5  # the samples after the initial one that are a log's start
+START_SIGMAS = 10.0  # a residual there this many times the log's noise: not followed
+
+
+def _log_noise(setup, measured, weight) -> np.ndarray:
+    """A robust measure of each signal's sample-to-sample noise in one log (n, s).
+
+    The median absolute second difference (÷ √6, the white-noise factor, as in
+    ``difference_noise_std`` but unmoved by a few jumps), floored at a hundredth of the
+    signal's spread (standard deviation) over the log and at 100 times the integration
+    tolerance (``atol + rtol·|y|``): a noise-free log's small misfits (integration
+    error; a flat Earth against a simulator's round one) are no alarm.
+    """
+    is_angle = np.asarray([s in ANGLES for s in setup.signals])
+    w = weight > 0
+    d2 = measured[2:] - 2.0 * measured[1:-1] + measured[:-2]
+    d2 = np.where(is_angle, np.arctan2(np.sin(d2), np.cos(d2)), d2)
+    ok = w[2:] & w[1:-1] & w[:-2]
+    out = []
+    for j in range(measured.shape[1]):
+        d = np.abs(d2[ok[:, j], j])
+        sigma = MAD_TO_SIGMA * float(np.median(d)) / np.sqrt(6.0) if d.size else 0.0
+        y = measured[w[:, j], j]
+        y = np.unwrap(y) if is_angle[j] else y
+        size = float(np.mean(np.abs(y))) if y.size else 0.0
+        spread = float(np.std(y)) if y.size else 0.0
+        out.append(max(sigma, 0.01 * spread, 100.0 * (setup.atol + setup.rtol * size) + 1e-9))
+    return np.asarray(out)
+
+
+def fit_diagnostics(setup, errors, labels) -> list[str]:
+    """What went wrong where a fit cannot be a result, one message per log and kind.
+
+    - The simulation failed (``|β|`` reached ``max_sideslip``, the airspeed
+      ``min_airspeed``, the step budget ran out): its predictions are not finite from
+      some time on, so there are no residuals to fit and no noise to estimate there.
+    - The model does not follow the log from its first samples: within the
+      ``START_SAMPLES`` samples after the initial one, some residual exceeds
+      ``START_SIGMAS`` times the log's own sample-to-sample noise (``_log_noise``, not
+      the fitted σ, which such a misfit inflates). The initial state is the first
+      sample, so the misfit there is noise unless that sample, the model or its start
+      values are wrong. Judged at the solution.
+    """
+    messages = []
+    for e, d, ks in zip(errors, setup.groups, setup.group_logs, strict=True):
+        for i, k in enumerate(ks):
+            err = np.asarray(e[i], float)
+            time = np.asarray(d.time[i], float)
+            measured, weight = np.asarray(d.measured[i], float), np.asarray(d.weight[i], float)
+            failed = ~np.all(np.isfinite(err), axis=1)
+            if failed.any():
+                messages.append(
+                    f"{labels[k]}: the simulation failed at t = {time[np.argmax(failed)]:.4g} s "
+                    "(its predictions are not finite from there on: the model left its valid "
+                    "range, e.g. |beta| reached max_sideslip, or the integration ran out of "
+                    "steps), so the residuals there are not finite and no noise is estimated"
+                )
+            n = min(START_SAMPLES + 1, time.size)
+            with np.errstate(invalid="ignore"):
+                z = np.abs(err[1:n]) * (weight[1:n] > 0) / _log_noise(setup, measured, weight)
+            # Not finite: the simulation failed, said above.
+            z = np.where(np.isfinite(z), z, 0.0).max(axis=0)
+            worst = sorted(
+                ((z[j], s) for j, s in enumerate(setup.signals) if z[j] > START_SIGMAS),
+                reverse=True,
+            )
+            if not worst:
+                continue
+            shown = ", ".join(f"{s} by {v:.3g} σ" for v, s in worst[:6])
+            shown += f" and {len(worst) - 6} more signals" if len(worst) > 6 else ""
+            messages.append(
+                f"{labels[k]}: the model does not follow the log from its first samples: by "
+                f"t = {time[n - 1]:.4g} s it is off {shown} (σ: the log's own noise, at least "
+                "1 % of the signal's spread); the initial state is taken from the first sample "
+                "(logged before a trim?), or the start values are too far off; cut the log, "
+                "start nearer, or fit the initial state (estimate_initial_state=True)"
+            )
+    return messages
 
 
 def output_error(
@@ -156,16 +248,20 @@ def output_error(
     max_iterations: int,
     noise_rounds: int,
     noise_tol: float,
+    labels=None,
 ) -> IdentificationResult:
     """The fit with ``solver`` (an optimistix least-squares solver or an optax
     transformation), relaxing the noise estimates over at most ``noise_rounds`` rounds of
-    at most ``max_iterations`` steps."""
+    at most ``max_iterations`` steps; ``labels``: the logs' names for the diagnostics
+    (``fit_diagnostics``), each also an ``IdentificationWarning``."""
+    if labels is None:
+        labels = [f"log {k}" for k in range(sum(len(ks) for ks in setup.group_logs))]
     dtype = setup.theta_start.dtype
     first_order = isinstance(solver, optax.GradientTransformation)
     x = jnp.zeros(len(layout.names), dtype)
     if first_order:
         errors, _ = rs.evaluate(x, setup)
-        sigma = _noise_std(setup, errors)
+        sigma, _ = _noise_std(setup, errors)
     else:
         # The least-squares solve returns the misfit at its solution, so this path
         # compiles one program (the Jacobian's) and needs no separate simulation.
@@ -183,7 +279,7 @@ def output_error(
             )
             j_sigma = sigma
         iterations += int(steps)
-        new_sigma = _noise_std(setup, errors)
+        new_sigma, estimated = _noise_std(setup, errors)
         change = np.max(np.abs(new_sigma / sigma - 1.0))
         sigma = new_sigma
         if change < noise_tol:
@@ -195,6 +291,7 @@ def output_error(
     # r = w (y − ŷ)/σ: a Jacobian formed with the previous round's σ is rescaled to the final σ.
     n_signals = len(setup.signals)
     j = np.asarray(j, float) * np.tile(j_sigma / sigma, j.shape[0] // n_signals)[:, None]
+    j = np.where(np.isfinite(j), j, 0.0)
     scale = np.asarray(setup.scale, float)
     j_theta = j / scale[None, :]
     r = np.concatenate(
@@ -225,6 +322,11 @@ def output_error(
         label = " (optax)"
     else:
         label = "" if isinstance(solver, optx.LevenbergMarquardt) else f" ({type(solver).__name__})"
+    diagnostics = fit_diagnostics(setup, errors, labels)
+    for message in diagnostics:
+        warnings.warn(f"identify: {message}", IdentificationWarning, stacklevel=3)
+    capped = [s for s, e in zip(setup.signals, estimated, strict=True) if not e]
+    noise = np.where(estimated, sigma, np.nan)
     return result_from(
         layout,
         theta,
@@ -233,11 +335,13 @@ def output_error(
         fitted_model,
         covariance_corrected=cov_c,
         wind=fitted_wind,
-        noise_std=dict(zip(setup.signals, sigma.tolist(), strict=True)),
+        noise_std=dict(zip(setup.signals, noise.tolist(), strict=True)),
+        noise_capped=tuple(capped),
+        diagnostics=tuple(diagnostics),
         cost=float(0.5 * np.sum(r**2)),
         iterations=iterations,
         rounds=rounds,
-        success=bool(ok and bool(sims_ok) and np.all(np.isfinite(theta))),
+        success=bool(ok and bool(sims_ok) and np.all(np.isfinite(theta)) and not diagnostics),
         noise_settled=noise_settled,
         method="output_error" + label,
         signals=setup.signals,

@@ -4,50 +4,125 @@ from pathlib import Path
 
 import numpy as np
 
+COLOURED_RATIO = 1.5  # corrected / Cramér–Rao standard error from which residuals are coloured
+SEPARATOR = " | "  # between the columns of the report's tables
+
+
+def _at(d, key, i) -> float:
+    return float(np.ravel(d[key])[i])
+
+
+def stderr_ratios(result) -> np.ndarray:
+    """``stderr_corrected / stderr`` of each fitted element with finite, positive errors."""
+    out = []
+    for key, i in result.param_index:
+        corrected, bound = _at(result.stderr_corrected, key, i), _at(result.stderr, key, i)
+        if np.isfinite(corrected) and np.isfinite(bound) and bound > 0:
+            out.append(corrected / bound)
+    return np.asarray(out, float)
+
+
+def columns(header: list[str], rows: list[list[str]], left: int = 1) -> list[str]:
+    """A table whose column widths come from its content, columns separated by
+    ``SEPARATOR``: the first ``left`` columns left-aligned, the others right-aligned;
+    a header, a rule, a line per row."""
+    widths = [max(len(r[c]) for r in [header, *rows]) for c in range(len(header))]
+
+    def line(cells):
+        return SEPARATOR.join(
+            c.ljust(w) if j < left else c.rjust(w)
+            for j, (c, w) in enumerate(zip(cells, widths, strict=True))
+        ).rstrip()
+
+    rule = SEPARATOR.replace(" ", "-").join("-" * w for w in widths)
+    return [line(header), rule, *(line(r) for r in rows)]
+
 
 def _table(result) -> list[str]:
-    """One line per fitted element (``param_names``), read from the dicts by ``param_index``."""
+    """One line per fitted element (``param_names``), read from the dicts by ``param_index``:
+    estimate, the standard error to quote, its relative size, the other one, the start."""
     corrected = result.stderr_corrected
-    width = max([16] + [len(n) + 2 for n in result.param_names])
-    head = f"{'parameter':<{width}}{'estimate':>14}{'stderr':>12}{'rel. %':>9}{'start':>14}"
-    if corrected is not None:
-        head += f"{'stderr (col.)':>15}"
-    lines = [head, "-" * len(head)]
+    if corrected is None:
+        errors = [("stderr", result.stderr)]
+    elif result.residuals_coloured:
+        errors = [("stderr (corrected)", corrected), ("stderr (CR)", result.stderr)]
+    else:
+        errors = [("stderr (CR)", result.stderr), ("stderr (corrected)", corrected)]
+    header = ["parameter", "estimate", errors[0][0], "rel. %"]
+    header += [name for name, _ in errors[1:]] + ["start"]
+    rows = []
     for name, (key, i) in zip(result.param_names, result.param_index, strict=True):
-
-        def at(d, key=key, i=i):
-            return float(np.ravel(d[key])[i])
-
-        value, err = at(result.values), at(result.stderr)
+        value, err = _at(result.values, key, i), _at(errors[0][1], key, i)
         rel = 100.0 * err / abs(value) if value != 0 else float("inf")
-        line = f"{name:<{width}}{value:>14.6g}{err:>12.3g}{rel:>9.2f}{at(result.start):>14.6g}"
-        if corrected is not None:
-            line += f"{at(corrected):>15.3g}"
-        lines.append(line)
-    return lines
+        row = [name, f"{value:.6g}", f"{err:.3g}", f"{rel:.3g}"]
+        row += [f"{_at(d, key, i):.3g}" for _, d in errors[1:]] + [
+            f"{_at(result.start, key, i):.6g}"
+        ]
+        rows.append(row)
+    return columns(header, rows)
+
+
+def _stderr_note(result) -> list[str]:
+    """Which standard error is which, and why the corrected one comes first if it does."""
+    if result.stderr_corrected is None or result.diagnostics:
+        return []
+    ratios = stderr_ratios(result)
+    if ratios.size == 0:
+        return []
+    if result.residuals_coloured:
+        return [
+            "stderr (corrected) comes first: the residuals are coloured (autocorrelated: "
+            "model error, turbulence or filtered sensors), and corrected for that (Morelli "
+            f"& Klein 1997) the standard errors are up to {ratios.max():.3g} times the "
+            "Cramér–Rao bounds, stderr (CR), which assume white noise and are optimistic "
+            "here; rel. % is of stderr (corrected)."
+        ]
+    return [
+        "stderr (CR): Cramér–Rao bound (white noise); stderr (corrected): corrected for the "
+        f"residuals' autocorrelation (Morelli & Klein 1997), {ratios.min():.2g} to "
+        f"{ratios.max():.2g} times the bound: the residuals look white."
+    ]
+
+
+def _noise(result) -> list[str]:
+    """The noise table: an estimate per signal, or why there is none (``noise_capped``)."""
+    rows = []
+    for name, sigma in result.noise_std.items():
+        if name in result.noise_capped:
+            rows.append([name, "no estimate (its residuals are not finite; weighed out)"])
+        else:
+            rows.append([name, f"{sigma:.4g}"])
+    equations = result.method == "equation_error"
+    head = ["equation" if equations else "signal", "σ"]
+    return [
+        f"noise standard deviation ({'per equation' if equations else 'per signal, SI'}):",
+        *("  " + line for line in columns(head, rows)),
+    ]
 
 
 def report(result, out_dir=None) -> str:
     """See ``IdentificationResult.report``."""
-    lines = [
-        f"jaxaero identification ({result.method}): "
-        + ("converged" if result.success else "NOT converged"),
+    steps = (
         f"{len(result.fits)} log(s), {len(result.param_names)} parameters, "
-        f"{result.iterations} solver steps in {result.rounds} noise round(s), "
-        f"cost ½Σr² = {result.cost:.6g}",
-        *(
-            []
-            if result.noise_settled
-            else ["(the noise estimates had not settled after the last round)"]
-        ),
-        "",
-        *_table(result),
-        "",
-        "noise standard deviation ("
-        + ("per equation" if result.method == "equation_error" else "per signal, SI")
-        + "):",
-    ]
-    lines += [f"  {name:<10}{sigma:.4g}" for name, sigma in result.noise_std.items()]
+        f"{result.iterations} solver steps in {result.rounds} noise round(s)"
+    )
+    if result.diagnostics:
+        lines = [f"jaxaero identification ({result.method}): FAILED, no result:"]
+        lines += [f"  - {d}." for d in result.diagnostics]
+        lines += [
+            steps + "; no cost reported: these residuals are not a fit's.",
+            "",
+            "The numbers below are where the solver stopped, not estimates:",
+        ]
+    else:
+        lines = [
+            f"jaxaero identification ({result.method}): "
+            + ("converged" if result.success else "NOT converged"),
+            steps + f", cost ½Σr² = {result.cost:.6g}",
+        ]
+    if not result.noise_settled:
+        lines.append("(the noise estimates had not settled after the last round)")
+    lines += ["", *_table(result), *_stderr_note(result), "", *_noise(result)]
     big = [
         (a, b, result.correlation[i, j])
         for i, a in enumerate(result.param_names)
@@ -64,12 +139,6 @@ def report(result, out_dir=None) -> str:
     ]
     if blind:
         lines += ["", "not identifiable from these logs (no sensitivity): " + ", ".join(blind)]
-    if result.stderr_corrected is not None:
-        lines += [
-            "",
-            "stderr: Cramér–Rao bound (white noise); stderr (col.): corrected for the "
-            "residuals' autocorrelation (Morelli & Klein 1997).",
-        ]
     if out_dir is not None:
         paths = write_plots(result, Path(out_dir))
         lines += ["", "plots: " + ", ".join(str(p) for p in paths)]

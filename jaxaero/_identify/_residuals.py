@@ -35,7 +35,8 @@ class Setup(eqx.Module):
     ``wind_index``: positions of the steady-wind components (or empty);
     ``offset_index`` (n_logs, 9): position in θ of each initial-state offset, −1 if fixed.
     ``groups``: ``LogData`` batched over logs of equal length, with ``group_logs``
-    the log numbers in each.
+    the log numbers in each; ``offsets_fitted``: some initial-state offset is fitted
+    (then a candidate's initial state can be invalid, see ``predict``).
     """
 
     model: eqx.Module
@@ -53,6 +54,7 @@ class Setup(eqx.Module):
     atol: float = eqx.field(static=True)
     max_steps: int = eqx.field(static=True)
     dt0: float | None = eqx.field(static=True, default=None)
+    offsets_fitted: bool = eqx.field(static=True, default=False)
 
 
 def parameters(setup: Setup, theta):
@@ -96,9 +98,83 @@ def initial_state(model, wind, data: LogData, offsets):
     return model.initial_state(**keywords)
 
 
+def initial_state_ok(model, state, t0, airspeed):
+    """Whether ``model`` can start from ``state`` (traceable; under ``vmap`` per log).
+
+    What the models' runtime checks (``model.check_state``, run by ``simulate``) require
+    of a state built by ``initial_state``: every component finite, the airspeed
+    positive, and the model's singularity condition (``model.event()``, e.g.
+    ``SixDofSequential``'s ``|β| < max_sideslip`` and ``V_A > min_airspeed``) not met.
+    """
+    finite = [jnp.all(jnp.isfinite(x)) for x in jax.tree.leaves(state)]
+    ok = jnp.all(jnp.stack(finite)) & (airspeed > 0)
+    condition = model.event()
+    if condition is not None:
+        ok = ok & (condition(t0, state) > 0)
+    return ok
+
+
+def _why_invalid(model, state, t0, airspeed) -> str | None:
+    """Why ``model`` cannot start from ``state`` (its runtime check's message), or None."""
+    try:
+        model.check_state(state)
+    except eqx.EquinoxRuntimeError as e:
+        lines = [ln for ln in str(e).splitlines() if "EquinoxRuntimeError: " in ln]
+        return lines[0].split("EquinoxRuntimeError: ", 1)[1] if lines else str(e).strip()
+    if not bool(initial_state_ok(model, state, t0, airspeed)):
+        return "a component is not finite, or the state is at the model's singularity"
+    return None
+
+
+def check_initial_states(setup: Setup, labels) -> None:
+    """A one-line ``ValueError`` if a log's initial state, as logged or with the start
+    values of the fitted offsets, is one the model cannot start from (``labels``: the
+    logs' names for the message). Evaluated eagerly, before anything is compiled."""
+    model, wind, offsets = parameters(setup, setup.theta_start)
+    name = type(model).__name__
+    for data, logs in zip(setup.groups, setup.group_logs, strict=True):
+        for i, k in enumerate(logs):
+            d = jax.tree.map(lambda a, i=i: a[i], data)
+            cases = [("logged", jnp.zeros_like(offsets[k]))]
+            if setup.offsets_fitted:
+                cases.append(("start", offsets[k]))
+            for case, o in cases:
+                airspeed, alpha, beta = (float(d.initial[j] + o[j]) for j in range(3))
+                t0 = float(d.time[0])
+                why = _why_invalid(model, initial_state(model, wind, d, o), d.time[0], airspeed)
+                if why is None:
+                    continue
+                state = f"airspeed {airspeed:.4g} m/s, alpha {alpha:.4g} rad, beta {beta:.4g} rad"
+                if case == "logged":
+                    raise ValueError(
+                        f"identify: {labels[k]}: its first complete sample (t = {t0:.6g} s) is "
+                        f"no state {name} can start from ({why.rstrip('.')}; {state}); "
+                        "cut the log to where the aircraft flies (log.slice(t0, t1))."
+                    )
+                raise ValueError(
+                    f"identify: {labels[k]}: with the start values of the initial-state "
+                    f"offsets its initial state is no state {name} can start from "
+                    f"({why.rstrip('.')}; {state}); start the offsets (initial_<signal>, "
+                    "initial=...) nearer zero."
+                )
+
+
 def predict(setup: Setup, model, wind, data: LogData, offsets):
-    """Predicted signals (n, s) of one log and whether its simulation succeeded."""
+    """Predicted signals (n, s) of one log and whether its simulation succeeded.
+
+    With fitted initial-state offsets, a solver's trial step can ask for an initial
+    state the model cannot start from (``|β|`` past ``max_sideslip``, say), which the
+    model's runtime check in ``simulate`` would turn into an error that ends the fit.
+    Such a state is not simulated: the log's own initial state is (valid, as ``identify``
+    checks before fitting), and the prediction is NaN with a failed result, so that the
+    residuals are ``FAILED`` and the solver rejects the step.
+    """
     y0 = initial_state(model, wind, data, offsets)
+    start_ok = True
+    if setup.offsets_fitted:
+        start_ok = initial_state_ok(model, y0, data.time[0], data.initial[0] + offsets[0])
+        logged = initial_state(model, wind, data, jnp.zeros_like(offsets))
+        y0 = jax.tree.map(lambda a, b: jnp.where(start_ok, a, b), y0, logged)
     traj = simulate(
         model,
         y0,
@@ -115,7 +191,10 @@ def predict(setup: Setup, model, wind, data: LogData, offsets):
         dt0=setup.dt0,
         stepsize_controller=None if setup.dt0 is None else diffrax.ConstantStepSize(),
     )
-    return jnp.stack([column(traj, s) for s in setup.signals], axis=1), traj.success
+    pred = jnp.stack([column(traj, s) for s in setup.signals], axis=1)
+    if setup.offsets_fitted:
+        pred = jnp.where(start_ok, pred, jnp.nan)
+    return pred, traj.success & start_ok
 
 
 def _wrap(d):

@@ -6,36 +6,49 @@ import equinox as eqx
 import numpy as np
 
 from ._layout import Layout
-from ._report import report
+from ._report import COLOURED_RATIO, report, stderr_ratios
 
 
 class IdentificationResult(eqx.Module):
     """The outcome of ``identify``.
 
-    - ``values``, ``stderr``: dicts parameter → estimate and its standard error
-      (Cramér–Rao bound, see ``identify``), keyed by each item of ``params`` as
-      given (a short name, or a path with its index; a selector's items by the paths
-      of the leaves it picks, e.g. ``"aircraft.aero.Cm[2:5]"``): a float for one
-      element, an array of the selection's shape for several (a whole leaf: the leaf's
-      shape). ``stderr_corrected``: the bound corrected for coloured residuals (output
-      error only, else ``None``). A parameter the logs carry no information on (its
-      sensitivity is exactly zero, e.g. a term the model ignores, such as a
-      ``TabulatedAero``'s ``linear.Cm_alpha``) gets an infinite standard error and keeps
-      its start value.
+    - ``values``: dict parameter → estimate, keyed by each item of ``params`` as given
+      (a short name, or a path with its index; a selector's items by the paths of the
+      leaves it picks, e.g. ``"aircraft.aero.Cm[2:5]"``): a float for one element, an
+      array of the selection's shape for several (a whole leaf: the leaf's shape).
+    - Standard errors, dicts keyed as ``values``: ``stderr`` is the Cramér–Rao bound,
+      which assumes white measurement noise; ``stderr_corrected`` (output error only,
+      else ``None``) is corrected for the residuals' autocorrelation (Morelli & Klein,
+      see ``identify``). Where they differ markedly (``residuals_coloured``: some
+      parameter's corrected error is 1.5 times its bound or more) the residuals are
+      coloured (model error, turbulence, filtered sensors), the bounds are optimistic
+      and ``stderr_corrected`` are the ones to quote; ``report`` then shows them first.
+      A parameter the logs carry no information on (its sensitivity is exactly zero,
+      e.g. a term the model ignores, such as a ``TabulatedAero``'s
+      ``linear.Cm_alpha``) gets an infinite standard error and keeps its start value.
     - ``param_names``: the fitted elements, in the order of ``covariance`` and
-      ``correlation`` (p × p arrays): ``"aircraft.aero.Cm[3]"``, ``"aircraft.mass"``,
-      ``"wind_north"``, …; ``param_index``: for each, the key of ``values`` it belongs to
-      and its position in that (flattened) value; ``theta``: the estimates in this order.
+      ``correlation`` (p × p arrays, from the Cramér–Rao bound): ``"aircraft.aero.Cm[3]"``,
+      ``"aircraft.mass"``, ``"wind_north"``, …; ``param_index``: for each, the key of
+      ``values`` it belongs to and its position in that (flattened) value; ``theta``:
+      the estimates in this order.
     - ``aircraft``: the fitted ``Aircraft``; ``model``: the fitted model; ``wind``: the
       wind field used (with the estimated steady wind added, if any).
     - ``start``: the start values; ``noise_std``: dict signal → estimated measurement
-      noise standard deviation (SI; equation error: per coefficient equation).
+      noise standard deviation (SI; equation error: per coefficient equation), NaN for
+      a signal in ``noise_capped``: those whose residuals are not finite (where a
+      simulation failed), which have no estimate (they were weighed with a σ of
+      ``1e6``, i.e. left out).
     - ``cost``: ``½ Σ r²`` of the weighted residuals at the solution; ``iterations``:
       solver steps (all relaxation rounds); ``rounds``: noise-relaxation rounds;
-      ``success``: the solver converged (last round) and every simulation succeeded;
-      ``noise_settled``: the noise estimates changed by less than ``noise_tol`` in the
-      last round (with noise-free data they keep shrinking towards the model error, and
-      this stays false while the estimates are fine).
+      ``success``: the solver converged (last round), every simulation succeeded and
+      there are no ``diagnostics``; ``noise_settled``: the noise estimates changed by
+      less than ``noise_tol`` in the last round (with noise-free data they keep
+      shrinking towards the model error, and this stays false while the estimates are
+      fine).
+    - ``diagnostics``: why the fit is no result, one sentence per log and cause (each
+      also an ``IdentificationWarning``): a simulation that failed (and when), or a
+      model that does not follow a log from its first samples (the signals, and their
+      residuals there in units of the log's own noise). Empty for a sound fit.
     - ``method``, ``signals``; ``fits``: per log, a dict of numpy arrays ``time``,
       ``measured``, ``predicted``, ``weight`` (n × signals), for ``report``.
     """
@@ -60,14 +73,27 @@ class IdentificationResult(eqx.Module):
     fits: list
     stderr_corrected: dict | None = None
     noise_settled: bool = True
+    noise_capped: tuple = ()
+    diagnostics: tuple = ()
 
     @property
     def theta(self) -> np.ndarray:
         """The estimates in ``param_names`` order (p,): the vector ``covariance`` is of."""
         return np.asarray([np.ravel(self.values[k])[i] for k, i in self.param_index], float)
 
+    @property
+    def residuals_coloured(self) -> bool:
+        """Whether the coloured-residual correction changes the standard errors markedly:
+        some parameter's ``stderr_corrected`` is ``COLOURED_RATIO`` (1.5) times its
+        ``stderr`` or more (then quote ``stderr_corrected``); false without them."""
+        if self.stderr_corrected is None:
+            return False
+        return bool(np.any(stderr_ratios(self) >= COLOURED_RATIO))
+
     def report(self, out_dir=None) -> str:
-        """A text table (estimate, standard error, relative %, start) and fit statistics.
+        """A text table (estimate, standard errors, relative %, start), the noise, the
+        diagnostics and fit statistics; columns separated by ``" | "``, the corrected
+        standard errors first where the residuals are coloured (``residuals_coloured``).
 
         **Arguments:** ``out_dir``: if given, a folder (created if needed) into which
         ``fit_log<k>.png`` (measured vs model, one panel per signal) and
