@@ -53,7 +53,7 @@ def main():
         key=args.seed,
         t1=float(controls.times[-1]),
         controls=controls,
-        outcomes=["final_position", "min_altitude", "max_load_factor"],
+        outcomes=["final_north", "final_east", "final_altitude", "min_altitude", "max_load_factor"],
         sensitivities=True,
         chunk_size=250,
         out=args.out,

@@ -12,10 +12,12 @@ from . import sampling as sampling
 from . import solvers as solvers
 from . import wind as wind
 from ._identify import IdentificationResult as IdentificationResult
+from ._identify import IdentificationWarning as IdentificationWarning
 from ._identify import identify as identify
 from ._simulate import Trajectory as Trajectory
 from ._simulate import simulate as simulate
 from ._sweep import OUTCOMES as OUTCOMES
+from ._sweep import SweepInterrupted as SweepInterrupted
 from ._sweep import SweepResult as SweepResult
 from ._sweep import gate_miss as gate_miss
 from ._sweep import sweep as sweep

@@ -2,7 +2,10 @@
 edge; and a wind family with no sampling code of its own, swept through ``Sampled``."""
 
 import math
+import re
 import tomllib
+from collections.abc import Mapping
+from pathlib import Path
 
 import jax
 import jax.numpy as jnp
@@ -15,6 +18,8 @@ import jaxaero.wind as W
 from jaxaero._config import _keys as K
 from jaxaero._config import _registry as R
 from jaxaero._config import _scenario
+from jaxaero.sampling._distributions import DISTRIBUTIONS
+from jaxaero.sampling._toml import SCHEMAS as WIND_SCHEMAS
 
 # --------------------------------------------------------------------------- the validator
 
@@ -159,3 +164,143 @@ def test_any_wind_field_is_swept_through_sampled():
         drift = jax.jacfwd(lambda p: wind.field(p)(jnp.array([40.0, 0.0, -300.0]), 0.0)[1])(p)
         expected = [drift[name] for name in wind.names]
         np.testing.assert_allclose(sens[i, east], expected, rtol=2e-2, atol=1e-3)
+
+
+# --------------------------------------------------------------------------- the docs
+
+DOCS = Path(__file__).resolve().parent.parent / "docs"
+KEY_HEADER = "| key | type | default | meaning |"
+
+
+def _doc_tables(doc: str) -> dict[str, dict[str, list[str]]]:
+    """``{header: {first cell's code: [the other cells]}}`` of the doc's tables."""
+    tables, header = {}, None
+    for line in (DOCS / doc).read_text(encoding="utf-8").splitlines():
+        if not line.startswith("|"):
+            header = None
+        elif header is None:
+            header = line.strip()
+            tables.setdefault(header, {})
+        elif m := re.match(r"\|\s*`([^`]+)`\s*\|(.*)\|\s*$", line):
+            assert m.group(1) not in tables[header], f"{doc}: {m.group(1)} twice"
+            tables[header][m.group(1)] = [c.strip() for c in m.group(2).split("|")]
+    return tables
+
+
+def _schema_keys(schema, prefix: str = "") -> dict:
+    """``{dotted key path: Key}`` of a schema and its nested tables (``logs[].path``)."""
+    out = {}
+    for name, key in schema.items():
+        path = K.join(prefix, name)
+        out[path] = key
+        if key.kind == "table" and key.schema is not None:
+            out |= _schema_keys(key.schema, path)
+        if key.kind == "list" and isinstance(key.items, Mapping):
+            out |= _schema_keys(key.items, path + "[]")
+    return out
+
+
+def _plain(value):
+    return [_plain(v) for v in value] if isinstance(value, list | tuple) else value
+
+
+def _check_documented(doc: str, known: dict, required=()) -> None:
+    """Every key the validator knows has a row (and no row names another key); "required"
+    exactly for the required keys; a default written as TOML (`...`) is the schema's; each
+    allowed name of a key with choices appears in its row."""
+    rows = _doc_tables(doc)[KEY_HEADER]
+    # a table (or list of tables) with a schema may go by its heading instead of a row
+    sections = {p for p, k in known.items() if k.schema is not None or isinstance(k.items, Mapping)}
+    missing = sorted(set(known) - sections - set(rows))
+    extra = sorted(set(rows) - set(known))
+    assert not missing and not extra, f"{doc}: undocumented {missing}; unknown {extra}"
+    for path, key in known.items():
+        if path not in rows:
+            continue
+        kind, default, meaning = rows[path]
+        if key.default is K.REQUIRED or path in required:
+            assert default == "required", (path, default)
+        elif default.startswith("`") and default.endswith("`"):
+            written = tomllib.loads(f"v = {default[1:-1]}")["v"]
+            assert written == _plain(key.default), (path, written, key.default)
+        else:  # words: an optional key without a value, or a table
+            assert key.default is None or key.kind == "table", (path, default, key.default)
+        choices = key.choices
+        names = choices.names() if hasattr(choices, "names") else choices or ()
+        for name in names:
+            assert re.search(rf"[`\"]{re.escape(name)}[`\"]", kind + meaning), (path, name)
+
+
+def test_sweep_doc_lists_every_scenario_key():
+    known = _schema_keys(_scenario.SCHEMA)
+    for family, schema in WIND_SCHEMAS.items():
+        known |= _schema_keys(schema, f"wind.{family}")
+    _check_documented("sweep_toml.md", known)
+    distributions = _doc_tables("sweep_toml.md")["| distribution | its keys | example |"]
+    assert set(distributions) == set(DISTRIBUTIONS)
+    for name, (_, parameters) in DISTRIBUTIONS.items():
+        assert re.findall(r"`(\w+)`", distributions[name][0]) == list(parameters), name
+
+
+def test_fit_doc_lists_every_fit_key():
+    from jaxaero._config import _aircraft as A
+    from jaxaero._identify import _cli
+
+    known = _schema_keys(_cli.SCHEMA) | _schema_keys(A.SCHEMA, "aircraft")
+    known |= _schema_keys(A.INERTIA, "aircraft.inertia") | _schema_keys(
+        A.LINEAR_AERO, "aircraft.aero"
+    )
+    known["aircraft.propulsion.type"] = A.PROPULSION_TYPE
+    for _, schema in A.PROPULSION.values():
+        known |= _schema_keys(schema, "aircraft.propulsion")
+    _check_documented("fit_toml.md", known, required=tuple(_cli.NEEDED))
+
+
+def _toml_blocks(doc: str) -> list[str]:
+    return re.findall(r"```toml\n(.*?)```", (DOCS / doc).read_text(encoding="utf-8"), re.S)
+
+
+def test_the_sweep_doc_example_loads(tmp_path):
+    (example,) = _toml_blocks("sweep_toml.md")
+    path = tmp_path / "scenario.toml"
+    path.write_text(example)
+    scenario = _scenario.load(path)
+    raw = tomllib.loads(example)
+    # what the file says is what the scenario holds (nothing dropped or defaulted over)
+    for table in ("sweep", "aircraft", "model", "initial", "maneuver", "solver", "output"):
+        for key, value in raw[table].items():
+            assert scenario.settings[table][key] == _plain(value), (table, key)
+    assert isinstance(scenario.model, ja.SixDofSequential) and scenario.t1 == 17.0
+    assert set(scenario.settings["wind"]) == set(raw["wind"])
+
+
+F16 = Path("nesc", "models", "F16_package", "F16_S119_source")
+
+
+@pytest.mark.parametrize("index", range(3))
+def test_the_fit_doc_examples_load(tmp_path, shared_dir, index):
+    """Each example of docs/fit_toml.md is read and its model built by the real loader (the
+    DAVE-ML one with NASA's F-16 files beside it; skipped without them)."""
+    from jaxaero._identify import _cli
+
+    blocks = _toml_blocks("fit_toml.md")
+    assert len(blocks) == 3
+    example = blocks[index]
+    if "[aircraft.daveml]" in example:
+        files = tomllib.loads(example)["aircraft"]["daveml"]
+        source = None if shared_dir is None else shared_dir / F16
+        if source is None or not all((source / files[k]).is_file() for k in ("aero", "inertia")):
+            pytest.skip("NASA's DAVE-ML F-16 files (../shared/nesc) are not here")
+        for k in ("aero", "propulsion", "inertia"):
+            (tmp_path / files[k]).symlink_to(source / files[k])
+    path = tmp_path / "fit.toml"
+    path.write_text(example)
+    config = _cli.read_config(path)
+    model = _cli.build_model(config, path)
+    raw = tomllib.loads(example)
+    assert config["params"] == raw["params"] and len(config["logs"]) == len(raw["logs"])
+    assert isinstance(
+        model, ja.SixDofReference if "six_dof_reference" in example else ja.SixDofSequential
+    )
+    if "mass" in raw["aircraft"]:
+        assert float(model.aircraft.mass) == raw["aircraft"]["mass"]

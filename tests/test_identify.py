@@ -627,12 +627,15 @@ def test_fit_command(synthetic, tmp_path, capsys):
     "body, message",
     [
         ('params = ["Cm_q"]\n[[logs]]\npath = "flight.csv"\n', "[aircraft]"),
-        ('params = ["Cm_q"]\n[aircraft]\nname = "cessna"\n', "aircraft.name 'cessna'"),
+        (
+            'params = ["Cm_q"]\n[aircraft]\nname = "cessna"\n',
+            "aircraft.name: unknown aircraft 'cessna'",
+        ),
         ('params = ["Cm_q"]\n[aircraft]\nname = "aerobatic"\n', "[[logs]]"),
         (
             'params = ["Cm_q"]\n[aircraft]\nname = "aerobatic"\n'
             '[[logs]]\npath = "flight.csv"\nformat = "xls"\n',
-            "logs[0].format 'xls'",
+            "logs[0].format: unknown log format 'xls'",
         ),
         (
             'params = ["Cm_q"]\n[aircraft]\nname = "aerobatic"\n[aircraft.aero]\nCm_alfa = 1.0\n'
@@ -642,7 +645,7 @@ def test_fit_command(synthetic, tmp_path, capsys):
         ('method = "magic"\n[aircraft]\nname = "aerobatic"\n', "method 'magic'"),
         ('params = ["Cm_q"]\noptimizer = "bfgs"\n', "optimizer 'bfgs'"),
         ('params = ["Cm_q"]\njac = "central"\n', "jac 'central'"),
-        ('params = []\n[aircraft]\nname = "aerobatic"\n', "params must be a non-empty list"),
+        ('params = []\n[aircraft]\nname = "aerobatic"\n', "params: must be a non-empty list"),
         ("params = [\n", "not valid TOML"),
     ],
 )

@@ -202,6 +202,16 @@ def check(raw, schema: Mapping[str, Key], where: str = "") -> dict:
     return out
 
 
+def each(kind: str) -> Callable[[Any, str], dict]:
+    """A ``convert`` for a table of free keys (``{alpha = "deg", q = "deg/s"}``): each value
+    checked as ``kind`` and named ``where.key`` in errors."""
+
+    def convert(table, where):
+        return {k: value(v, Key(kind), join(where, k)) for k, v in table.items()}
+
+    return convert
+
+
 def prefixed(where: str, error: ValueError) -> ConfigError:
     """A constructor's ``ValueError`` as a ``ConfigError`` at ``where``."""
     return ConfigError(f"{where}: {error}")

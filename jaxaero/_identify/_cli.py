@@ -1,39 +1,11 @@
 """``jaxaero fit CONFIG.toml``: identify aircraft parameters from flight logs.
 
-The configuration (TOML, read with ``tomllib``)::
-
-    method = "output_error"          # or "equation_error" (default output_error)
-    params = ["Cm_alpha", "Cm_q", "aircraft.aero.Cm_de"]   # short names or paths
-                                     # into the model ("aircraft.inertia[0, 2]", …)
-    initial = "equation_error"       # optional: start output error from equation error
-    signals = ["alpha", "q", "pitch", "az"]   # optional (default: all predictable)
-    estimate_initial_state = true    # optional (default false)
-    jac = "fwd"                      # or "rev": identify's adjoint, diffrax.ForwardMode()
-                                     # or diffrax.RecursiveCheckpointAdjoint()
-    optimizer = "levenberg_marquardt"  # or "gauss_newton", "optax": identify's solver
-                                     # (tolerances 1e-4; optax: Adam at 0.02)
-    model = "six_dof_sequential"     # or "six_dof_reference"
-
-    [aircraft]
-    name = "aerobatic"               # a built-in aircraft
-    mass = 870.0                     # optional Aircraft overrides (mass, reference_area,
-                                     # span, chord)
-    [aircraft.aero]                  # start values of the aerodynamic model's fields
-    Cm_alpha = -0.4                  # (aircraft.aero.<key>; a list for an array field)
-
-    [wind]                           # optional steady wind (m/s, NED), fixed or estimated
-    north = 0.0
-    east = 0.0
-    down = 0.0
-    estimate = false
-
-    [[logs]]                         # one or more
-    path = "flight.csv"              # relative to the configuration file
-    format = "csv"                   # csv | parquet | jsbsim | ulog
-    columns = { alpha = "AoA" }      # optional, signal -> column (csv, parquet, jsbsim)
-    units = { alpha = "deg" }        # optional, signal -> unit
-    t0 = 10.0                        # optional time window, s
-    t1 = 40.0
+The configuration is TOML: what to fit (``params``, ``method``, …), the aircraft
+(``[aircraft]``: a built-in one, DAVE-ML files, or a full description, read by
+``jaxaero._config._aircraft``), an optional steady ``[wind]`` and one or more ``[[logs]]``.
+Every value is checked by the configuration layer's validator (``jaxaero._config._keys``);
+an error is one line, ``FILE: table.key: what is wrong``. ``docs/fit_toml.md`` lists every
+key with its type, default and unit (a test keeps it in step with ``SCHEMA`` below).
 
 The report is printed; with ``--out DIR`` it is also written to ``DIR/report.txt``
 with the estimates in ``DIR/estimates.json`` and the plots.
@@ -47,35 +19,83 @@ from pathlib import Path
 
 import numpy as np
 
-from ..aircraft import aerobatic
+from .._config._aircraft import aircraft_from_config, check_aircraft
+from .._config._keys import ConfigError, Key, check, each
+from .._config._registry import MODELS
 from ..io import FlightLog
-from ..models import SixDofReference, SixDofSequential
 from ..wind import Constant
 from ._identify import METHODS, identify
 from ._options import ADJOINTS, SOLVER_NAMES, solver_named
-from ._params import float_paths, resolve, substitute
 
-TOP_KEYS = (
-    "method",
-    "params",
-    "initial",
-    "signals",
-    "estimate_initial_state",
-    "jac",
-    "optimizer",
-    "model",
-    "aircraft",
-    "wind",
-    "logs",
-)
-AIRCRAFT_OVERRIDES = ("mass", "reference_area", "span", "chord")
+#: ``jaxaero fit --help`` (plain text: argparse prints it as it is).
+DESCRIPTION = """Identify aircraft parameters from flight logs.
+
+CONFIG.toml names the parameters to fit, the aircraft (a built-in one, DAVE-ML
+files, or a full description: mass, inertia, geometry, stability derivatives,
+propulsion) and the logs. A minimal file:
+
+    params = ["Cm_alpha", "Cm_q", "Cm_de"]
+
+    [aircraft]
+    name = "aerobatic"
+
+    [[logs]]
+    path = "flight.csv"
+    units = { alpha = "deg", q = "deg/s" }
+
+Every key, with its type, default and unit, is described in docs/fit_toml.md
+(in the jaxaero source tree). The report is printed; with --out DIR it is also
+written to DIR/report.txt, with the estimates in DIR/estimates.json and plots.
+Exit status 0 when the fit converged; on an error, one line on stderr and 1."""
+
 FORMATS = ("csv", "parquet", "jsbsim", "ulog")
-LOG_KEYS = ("path", "format", "columns", "units", "t0", "t1")
-WIND_KEYS = ("north", "east", "down", "estimate")
-AIRCRAFT = {"aerobatic": aerobatic}
-# Model name → constructor taking the aircraft (the models whose inputs a ``FlightLog``
-# holds: a point mass's commanded roll rate is no log signal).
-MODELS = {"six_dof_sequential": SixDofSequential, "six_dof_reference": SixDofReference}
+#: The models a fit may use: those flown by their surfaces, whose inputs a log holds (a
+#: point mass's commanded roll rate is no log signal).
+FIT_MODELS = MODELS.names("flies_surfaces")
+
+
+def _non_empty(items, where):
+    if not items:
+        raise ConfigError(
+            f"{where}: must be a non-empty list of names or paths, e.g. "
+            'params = ["Cm_alpha", "aircraft.aero.Cm_q"]'
+        )
+    return items
+
+
+LOG = {
+    "path": Key("str", help="the log file, relative to the configuration file"),
+    "format": Key("str", "csv", choices=FORMATS, what="log format"),
+    "columns": Key("table", {}, convert=each("str"), help="signal = column name"),
+    "units": Key("table", {}, convert=each("str"), help='signal = unit, e.g. alpha = "deg"'),
+    "t0": Key("float", None, help="s"),
+    "t1": Key("float", None, help="s"),
+}
+WIND = {
+    "north": Key("float", 0.0, help="m/s"),
+    "east": Key("float", 0.0, help="m/s"),
+    "down": Key("float", 0.0, help="m/s"),
+    "estimate": Key("bool", False),
+}
+#: The top level of the configuration (``[aircraft]``: ``jaxaero._config._aircraft.SCHEMA``).
+SCHEMA = {
+    "method": Key("str", "output_error", choices=METHODS, what="method"),
+    "params": Key("list", None, items="str", convert=_non_empty),
+    "initial": Key("str", None, choices=("equation_error",), what="initial method"),
+    "signals": Key("list", None, items="str"),
+    "estimate_initial_state": Key("bool", False),
+    "jac": Key("str", "fwd", choices=tuple(ADJOINTS), what="jac"),
+    "optimizer": Key("str", "levenberg_marquardt", choices=SOLVER_NAMES, what="optimizer"),
+    "model": Key("str", "six_dof_sequential", choices=FIT_MODELS, what="model"),
+    "aircraft": Key("table", None),  # checked when the aircraft is built
+    "wind": Key("table", {}, schema=WIND),
+    "logs": Key("list", None, items=LOG),
+}
+NEEDED = {
+    "params": 'params = ["Cm_alpha", ...], the parameters to fit',
+    "aircraft": "an [aircraft] table (name = ..., an [aircraft.daveml] table or a description)",
+    "logs": "at least one [[logs]] entry with path = ...",
+}
 
 
 def add_fit_parser(subparsers) -> argparse.ArgumentParser:
@@ -83,7 +103,8 @@ def add_fit_parser(subparsers) -> argparse.ArgumentParser:
     parser = subparsers.add_parser(
         "fit",
         help="identify aircraft parameters from flight logs (TOML configuration)",
-        description=__doc__.split("\n\n")[0],
+        description=DESCRIPTION,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("config", help="the TOML configuration file")
     parser.add_argument("--out", default=None, help="folder for the report, estimates and plots")
@@ -97,185 +118,78 @@ def add_fit_parser(subparsers) -> argparse.ArgumentParser:
 # --- reading and checking the TOML configuration ----------------------------------------
 
 
-def _choice(value, key, allowed):
-    if value not in allowed:
-        raise ValueError(f"{key} {value!r} is not allowed; choose one of {', '.join(allowed)}.")
-    return value
+def _in_file(path, error: ValueError) -> ConfigError:
+    return ConfigError(f"{path}: {error}")
 
 
-def _check_keys(table: dict, name: str, allowed) -> None:
-    """A ``ValueError`` naming the first key of ``table`` (``name``) not in ``allowed``."""
-    unknown = [k for k in table if k not in allowed]
-    if unknown:
-        raise ValueError(
-            f"unknown key {name}.{unknown[0]}; allowed keys of {name}: {', '.join(allowed)}."
-        )
-
-
-def _table(config, key, allowed):
-    value = config.get(key, {})
-    if not isinstance(value, dict):
-        raise ValueError(f"{key} must be a table ([{key}]); got {type(value).__name__}.")
-    _check_keys(value, key, allowed)
-    return value
-
-
-def _is_number(value) -> bool:
-    return isinstance(value, int | float) and not isinstance(value, bool)
-
-
-def _check_aircraft(config) -> None:
-    """The [aircraft] table: a built-in name, known keys, positive overrides, and an
-    [aircraft.aero] table of numbers (its keys are checked against the model's fields
-    by ``_build_model``)."""
-    if "aircraft" not in config:
-        raise ValueError(
-            f"the configuration needs an [aircraft] table with name = one of {', '.join(AIRCRAFT)}."
-        )
-    table = _table(config, "aircraft", ("name", "aero") + AIRCRAFT_OVERRIDES)
-    if "name" not in table:
-        raise ValueError(f"[aircraft] needs name = one of {', '.join(AIRCRAFT)}.")
-    _choice(table["name"], "aircraft.name", tuple(AIRCRAFT))
-    aero = table.get("aero", {})
-    if not isinstance(aero, dict):
-        raise ValueError("aircraft.aero must be a table ([aircraft.aero]) of coefficients.")
-    for key, value in aero.items():
-        if not (_is_number(value) or isinstance(value, list) and all(map(_is_number, value))):
-            raise ValueError(f"aircraft.aero.{key} must be a number (or list); got {value!r}.")
-    for key in AIRCRAFT_OVERRIDES:
-        if key in table and not (_is_number(table[key]) and table[key] > 0):
-            raise ValueError(f"aircraft.{key} must be a positive number; got {table[key]!r}.")
-
-
-def _check_logs(config) -> None:
-    """The [[logs]] entries: tables of known keys, each with a path and a known format."""
-    logs = config.get("logs")
-    if not logs:
-        raise ValueError(
-            "the configuration needs at least one [[logs]] entry with path = ... and "
-            f"format = one of {', '.join(FORMATS)}."
-        )
-    if not isinstance(logs, list):
-        raise ValueError("logs must be an array of tables ([[logs]] entries).")
-    for k, entry in enumerate(logs):
-        if not isinstance(entry, dict):
-            raise ValueError(f"logs[{k}] must be a table ([[logs]]).")
-        _check_keys(entry, f"logs[{k}]", LOG_KEYS)
-        if "path" not in entry:
-            raise ValueError(f"logs[{k}] needs path = the log file.")
-        fmt = _choice(entry.get("format", "csv"), f"logs[{k}].format", FORMATS)
-        for key in ("columns", "units"):
-            if not isinstance(entry.get(key, {}), dict):
-                raise ValueError(f"logs[{k}].{key} must be a table signal -> string.")
-        if fmt == "ulog" and (entry.get("columns") or entry.get("units")):
-            raise ValueError(f"logs[{k}]: columns/units do not apply to ulog files.")
+def check_config(raw: dict) -> dict:
+    """The parsed configuration checked against ``SCHEMA``, with the defaults filled in
+    (``aircraft`` left as given: ``build_model`` builds it, after a first check here)."""
+    config = check(raw, SCHEMA)
+    if config["aircraft"] is not None:
+        check_aircraft(config["aircraft"])
+    for key, needed in NEEDED.items():
+        if not config.get(key):
+            raise ConfigError(f"{key}: missing; the configuration needs {needed}")
+    for k, entry in enumerate(config["logs"]):
+        if entry["format"] == "ulog" and (entry["columns"] or entry["units"]):
+            raise ConfigError(f"logs[{k}]: columns and units do not apply to ulog files")
+    return config
 
 
 def read_config(path) -> dict:
     """The TOML configuration at ``path``, checked, with the defaults filled in (the
-    values as written: strings for the solver and the adjoint)."""
+    values as written: strings for the solver and the adjoint). Errors are one line,
+    ``FILE: table.key: what is wrong``."""
     path = Path(path)
     try:
-        config = tomllib.loads(path.read_text())
+        raw = tomllib.loads(path.read_text())
     except FileNotFoundError:
         raise ValueError(f"no such configuration file {str(path)!r}.") from None
     except tomllib.TOMLDecodeError as e:
         raise ValueError(f"{str(path)!r} is not valid TOML: {e}.") from None
-    unknown = [k for k in config if k not in TOP_KEYS]
-    if unknown:
-        raise ValueError(
-            f"unknown key {unknown[0]!r}; allowed top-level keys: {', '.join(TOP_KEYS)}."
-        )
-    defaults = dict(
-        method="output_error",
-        jac="fwd",
-        optimizer="levenberg_marquardt",
-        model="six_dof_sequential",
-        estimate_initial_state=False,
-    )
-    config = defaults | config
-    _choice(config["method"], "method", METHODS)
-    _choice(config["jac"], "jac", tuple(ADJOINTS))
-    _choice(config["optimizer"], "optimizer", SOLVER_NAMES)
-    _choice(config["model"], "model", tuple(MODELS))
-    initial = config.get("initial")
-    if initial is not None and initial != "equation_error":
-        raise ValueError(
-            f'initial {initial!r} is not allowed; use "equation_error" or leave it out.'
-        )
-    params = config.get("params")
-    if not params or not isinstance(params, list) or not all(isinstance(p, str) for p in params):
-        raise ValueError(
-            "params must be a non-empty list of names or paths, e.g. "
-            'params = ["Cm_alpha", "aircraft.aero.Cm_q"].'
-        )
-    signals = config.get("signals")
-    if signals is not None and not (
-        isinstance(signals, list) and all(isinstance(s, str) for s in signals)
-    ):
-        raise ValueError('signals must be a list of signal names, e.g. ["alpha", "q"].')
-    _table(config, "wind", WIND_KEYS)
-    _check_aircraft(config)
-    _check_logs(config)
-    return config
+    try:
+        return check_config(raw)
+    except ConfigError as e:
+        raise _in_file(path, e) from None
 
 
 # --- from the checked configuration to identify's arguments ---------------------------------
 
 
-def _build_model(config, constructor):
-    """The model ``constructor(aircraft)`` of the [aircraft] table, with its overrides set
-    as ``identify`` sets parameters (paths ``aircraft.aero.<key>``, ``aircraft.<key>``)."""
-    table = config["aircraft"]
-    aircraft = AIRCRAFT[table["name"]]()
-    model = constructor(aircraft)
-    fields = [p.removeprefix("aircraft.aero.") for p in float_paths(model)]
-    fields = [f for f in fields if "." not in f and "[" not in f]
-    values = {}
-    for key, value in table.get("aero", {}).items():
-        if key not in fields:
-            raise ValueError(
-                f"unknown key aircraft.aero.{key}; the aerodynamic model "
-                f"({type(aircraft.aero).__name__}) has {', '.join(fields)}."
-            )
-        values[f"aircraft.aero.{key}"] = value
-    values.update({f"aircraft.{k}": table[k] for k in AIRCRAFT_OVERRIDES if k in table})
-    if values:
-        entries, _ = resolve(model, list(values))
-        try:
-            arrays = [
-                np.broadcast_to(np.asarray(v, float).reshape(-1), (len(e.elements),))
-                for e, v in zip(entries, values.values(), strict=True)
-            ]
-        except ValueError:
-            raise ValueError(
-                "an [aircraft.aero] list must have one value per element of its field."
-            ) from None
-        model = substitute(model, entries, arrays)
-    return model
+def build_model(config: dict, path):
+    """The model (``config["model"]``) of the aircraft of the ``[aircraft]`` table; DAVE-ML
+    paths are relative to the configuration file ``path``."""
+    try:
+        aircraft = aircraft_from_config(config["aircraft"], "aircraft", Path(path).parent)
+    except ConfigError as e:
+        raise _in_file(path, e) from None
+    return MODELS.resolve(config["model"], "model").make()(aircraft)
 
 
-def _read_logs(config, base: Path):
+def read_logs(config: dict, path) -> list:
+    """The ``FlightLog`` of each ``[[logs]]`` entry, paths relative to the configuration
+    file ``path``."""
     out = []
     for k, entry in enumerate(config["logs"]):
-        path = Path(entry["path"])
-        path = path if path.is_absolute() else base / path
-        if not path.exists():
-            raise ValueError(f"logs[{k}].path: no such file {str(path)!r}.")
-        fmt = entry.get("format", "csv")
-        columns, units = entry.get("columns") or None, entry.get("units") or None
+        log_path = Path(entry["path"])
+        log_path = log_path if log_path.is_absolute() else Path(path).parent / log_path
+        if not log_path.is_file():
+            raise ValueError(f"{path}: logs[{k}].path: no such file {str(log_path)!r}.")
+        fmt = entry["format"]
+        columns, units = entry["columns"] or None, entry["units"] or None
         if fmt == "csv":
-            log = FlightLog.from_csv(path, columns=columns, units=units)
+            log = FlightLog.from_csv(log_path, columns=columns, units=units)
         elif fmt == "parquet":
-            log = FlightLog.from_parquet(path, columns=columns, units=units)
+            log = FlightLog.from_parquet(log_path, columns=columns, units=units)
         elif fmt == "jsbsim":
-            log = FlightLog.from_jsbsim_csv(path, columns=columns, units=units)
+            log = FlightLog.from_jsbsim_csv(log_path, columns=columns, units=units)
         else:
-            log = FlightLog.from_ulog(path)
-        if "t0" in entry or "t1" in entry:
-            log = log.slice(
-                float(entry.get("t0", log.time[0])), float(entry.get("t1", log.time[-1]))
-            )
+            log = FlightLog.from_ulog(log_path)
+        if entry["t0"] is not None or entry["t1"] is not None:
+            t0 = log.time[0] if entry["t0"] is None else entry["t0"]
+            t1 = log.time[-1] if entry["t1"] is None else entry["t1"]
+            log = log.slice(float(t0), float(t1))
         out.append(log)
     return out
 
@@ -283,20 +197,20 @@ def _read_logs(config, base: Path):
 def run_config(path) -> "tuple[object, dict]":
     """Read and run a fit configuration; returns the ``IdentificationResult`` and the config."""
     config = read_config(path)
-    model = _build_model(config, MODELS[config["model"]])
-    logs = _read_logs(config, Path(path).parent)
-    wind_table = config.get("wind", {})
-    steady = [float(wind_table.get(k, 0.0)) for k in ("north", "east", "down")]
+    model = build_model(config, path)
+    logs = read_logs(config, path)
+    wind = config["wind"]
+    steady = [wind[k] for k in ("north", "east", "down")]
     result = identify(
         model,
         logs,
         config["params"],
         method=config["method"],
-        initial=config.get("initial"),
-        signals=config.get("signals"),
+        initial=config["initial"],
+        signals=config["signals"],
         wind=Constant(steady) if any(steady) else None,
-        estimate_wind=bool(wind_table.get("estimate", False)),
-        estimate_initial_state=bool(config["estimate_initial_state"]),
+        estimate_wind=wind["estimate"],
+        estimate_initial_state=config["estimate_initial_state"],
         # The configuration's names, as objects.
         solver=solver_named(config["optimizer"]),
         adjoint=ADJOINTS[config["jac"]],
@@ -330,10 +244,13 @@ def fit_command(args) -> int:
         }
         (out / "estimates.json").write_text(json.dumps(estimates, indent=2) + "\n")
     if not result.success:
-        print(
-            "jaxaero fit: the fit did not converge (see the report); try other start values, "
-            'initial = "equation_error", or fewer params.',
-            file=sys.stderr,
-        )
+        for diagnostic in result.diagnostics:
+            print(f"jaxaero fit: {diagnostic}", file=sys.stderr)
+        if not result.diagnostics:
+            print(
+                "jaxaero fit: the fit did not converge (see the report); try other start "
+                'values, initial = "equation_error", or fewer params.',
+                file=sys.stderr,
+            )
         return 1
     return 0
