@@ -133,6 +133,13 @@ def simulate(
             "simulate(model, y0, ...): model must be a jaxaero model such as "
             f"jaxaero.PointMassQuaternion(...); got {type(model).__name__}."
         )
+    try:
+        jax.eval_shape(model.check_state, y0)
+    except AttributeError as e:
+        raise ValueError(
+            f"simulate: y0 is a {type(y0).__name__}, which {type(model).__name__} cannot fly "
+            f"({e}); build it with this model's initial_state(...)."
+        ) from None
     t0_c, t1_c = concrete(t0), concrete(t1)
     if t0_c is not None and t1_c is not None and not t1_c > t0_c:
         raise ValueError(f"simulate: t1 must be greater than t0; got t0={t0}, t1={t1}.")

@@ -15,7 +15,7 @@ import numpy as np
 
 from .._checks import concrete, require_type
 from .._custom_types import Array, Mat3, Scalar, Vec3
-from .._deprecation import deprecated
+from .._deprecation import deprecated, warn
 from .._frames import (
     cross3,
     dcm_b_abar,
@@ -280,7 +280,9 @@ class AbstractModel(eqx.Module):
                 f"{name}.initial_state does not take {', '.join(refused)}; it takes "
                 f"{', '.join(self.initial_keywords)}."
             )
-        return self.state_from(initial_condition(self, given))
+        condition = initial_condition(self, given)
+        _warn_below_ground(self, condition.position)
+        return self.state_from(condition)
 
 
 class FlightContext(NamedTuple):
@@ -415,6 +417,19 @@ def _vector(value, name: str, unit: str, dtype) -> Array:
             f"{value.shape}."
         )
     return value
+
+
+def _warn_below_ground(model: AbstractModel, position) -> None:
+    """Warn (once per call) about a start below sea level: the models know no terrain, and a
+    positive ``down`` is the usual slip (``position_n`` is north, east, *down*)."""
+    altitude = concrete(model.earth.geodetic(position)[2])
+    if altitude is not None and altitude.ndim == 0 and altitude < 0.0:
+        warn(
+            f"initial_state: the start is {-float(altitude):.6g} m below sea level (altitude "
+            f"{float(altitude):.6g} m); position_n is (north, east, down), so 1 000 m up is "
+            "position_n=(0, 0, -1000). The models know no terrain: the flight is not stopped "
+            "there."
+        )
 
 
 def initial_condition(model: AbstractModel, given: dict) -> InitialCondition:
