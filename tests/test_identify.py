@@ -775,11 +775,13 @@ def test_steady_wind_estimated(synthetic):
 
 @pytest.mark.slow
 def test_optax_path_descends(synthetic):
-    """solver=optax.adam(0.02) (Adam on the normalised parameters, 300 steps per noise round):
-    a first-order method, slow along the ill-conditioned lift directions (measured: lift
-    derivatives 2.5 stderr short of the LM optimum, the rest within 0.6), so the check is
-    that it gets most of the way: every estimate within 4 LM standard errors of the
-    Levenberg–Marquardt optimum of the same problem, from 20 % off (≈ 5–300 stderr)."""
+    """solver=optax.adam(0.02) (Adam on the normalised parameters, 300 steps per noise round,
+    two rounds: the first weighs by the noise seen at the start, the second by the noise
+    re-estimated at its result): a first-order method, slow along the ill-conditioned lift
+    directions (measured: at most 3.0 LM stderr from the LM optimum after two rounds, 5.2
+    after one), so the check is that it gets most of the way: every estimate within 4 LM
+    standard errors of the Levenberg–Marquardt optimum of the same problem, from 20 % off
+    (≈ 5–300 stderr)."""
     model, ts, signals = synthetic
     log = noisy_log(ts, signals, 0)
     lm = identify(start_model(model), log, PARAMS, signals=SIGNALS)
@@ -790,8 +792,9 @@ def test_optax_path_descends(synthetic):
         signals=SIGNALS,
         solver=optax.adam(0.02),
         max_iterations=300,
+        noise_rounds=2,
     )
-    assert adam.method == "output_error (optax)" and adam.iterations >= 300
+    assert adam.method == "output_error (optax)" and adam.iterations == 600
     for name in PARAMS:
         assert abs(adam.values[name] - lm.values[name]) < 4.0 * lm.stderr[name], name
 

@@ -397,18 +397,22 @@ def test_vmap_over_aircraft_and_winds_and_grad_wrt_coefficients():
         return tr.altitude[-1]
 
     c0 = jnp.array([-0.5, -12.4, 4.52])
-    grad = jax.jit(jax.grad(final_altitude))(c0)
-    f = jax.jit(final_altitude)
+    calm = jnp.asarray(0.0)
+    grad = jax.jit(jax.grad(final_altitude))(c0, calm)
+    f = jax.jit(final_altitude)  # one compiled flight for every call below
     for j in range(3):
         e = jnp.zeros(3).at[j].set(1e-5)
-        fd = (f(c0 + e) - f(c0 - e)) / 2e-5
+        fd = (f(c0 + e, calm) - f(c0 - e, calm)) / 2e-5
         np.testing.assert_allclose(grad[j], fd, rtol=1e-5)
+    # One vmap over aircraft and winds together: four aircraft in calm air, then the
+    # first aircraft in four winds, each lane against its own flight.
     batch = c0 * (1.0 + 0.05 * jnp.arange(4)[:, None])
-    out = jax.jit(jax.vmap(final_altitude))(batch)
-    np.testing.assert_allclose(out, [f(b) for b in batch], rtol=1e-12)
-    winds = jnp.linspace(-5.0, 5.0, 4)
-    out_w = jax.jit(jax.vmap(lambda w: final_altitude(c0, w)))(winds)
-    np.testing.assert_allclose(out_w, [f(c0, w) for w in winds], rtol=1e-12)
+    coeffs = jnp.concatenate([batch, jnp.tile(c0, (4, 1))])
+    winds = jnp.concatenate([jnp.zeros(4), jnp.linspace(-5.0, 5.0, 4)])
+    out = jax.jit(jax.vmap(final_altitude))(coeffs, winds)
+    np.testing.assert_allclose(
+        out, [f(c, w) for c, w in zip(coeffs, winds, strict=True)], rtol=1e-12
+    )
 
 
 def test_inertia_must_be_symmetric_positive_definite():
