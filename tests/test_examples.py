@@ -4,9 +4,12 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 
 
+@pytest.mark.slow
 def test_monte_carlo_example_runs():
     out = subprocess.run(
         [sys.executable, str(EXAMPLES / "monte_carlo.py"), "--n", "16"],

@@ -232,6 +232,7 @@ def _pm_flight():
     return model, wind, y0, ja.controls.half_cuban_eight()
 
 
+@pytest.mark.slow
 def test_unrolled_tsit5_is_diffrax_tsit5():
     """Fixed steps: the same numbers to rounding, dense output (``ts`` between steps, from the
     stacked stages) included. Adaptive, with the schedule's kinks as jump times (so the first

@@ -111,6 +111,7 @@ def by_path(flight):
     return fit(flight, PARAMS)
 
 
+@pytest.mark.slow
 def test_table_entries_and_thrust_recovered(by_path):
     """Three entries of a TabulatedAero table and the thrust scale of a ScaledThrust, from
     20 % off: the flown values to 1e-4, with standard errors of the entries' shape."""

@@ -90,6 +90,7 @@ def test_galilean_invariance_in_steady_wind(still_cuban):
     np.testing.assert_allclose(tr.velocity_o, still_cuban.velocity_o + w, atol=1e-8)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("earth", [ja.FlatEarth(), ja.WGS84(origin_latitude=0.8)], ids=str)
 def test_quaternion_model_equals_angle_model_in_varying_wind(earth):
     """PointMassQuaternion vs PointMassAngles through shear, downburst, gust and turbulence.

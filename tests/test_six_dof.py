@@ -29,6 +29,7 @@ MANOEUVRE = ja.controls.Schedule(
 )
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("earth", [ja.FlatEarth(), ja.WGS84(origin_latitude=0.7)], ids=str)
 def test_sequential_equals_reference_in_varying_wind(earth):
     """Same aircraft and inputs through shear, downburst, travelling gust and turbulence.
@@ -375,6 +376,7 @@ def test_substitute_attitude_tends_to_point_mass():
 # --- transformations and bad input -------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_vmap_over_aircraft_and_winds_and_grad_wrt_coefficients():
     """vmap over aircraft parameters and over winds; grad w.r.t. aerodynamic coefficients.
 
@@ -506,6 +508,7 @@ def test_autopilot_flies_point_mass_manoeuvres(cuban_inputs):
     assert np.degrees(np.asarray(vr.inclination)[np.asarray(rolling)]).min() > 80.0
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("earth", [ja.FlatEarth(), ja.WGS84(origin_latitude=-0.4)], ids=str)
 def test_sequential_equals_reference_aerobatic_manoeuvre_in_rough_air(cuban_inputs, earth):
     """The Half-Cuban Eight's control inputs replayed open loop through downburst, travelling

@@ -71,6 +71,7 @@ def _same(path, reference):
         assert ds.attrs[key] == reference.attrs[key]
 
 
+@pytest.mark.slow
 def test_four_host_devices_equal_one(tmp_path, reference):
     """Each chunk sharded over 4 CPU devices."""
     out = tmp_path / "four.nc"
@@ -85,6 +86,7 @@ def _free_port():
         return sock.getsockname()[1]
 
 
+@pytest.mark.slow
 def test_two_processes_equal_one(tmp_path, reference):
     """`jax.distributed` on localhost, 2 processes × 2 devices; process 0 writes the file."""
     out = tmp_path / "two.nc"
@@ -119,6 +121,7 @@ def test_two_processes_equal_one(tmp_path, reference):
     _same(out, reference)
 
 
+@pytest.mark.slow
 def test_killed_sweep_resumes_to_the_same_file(tmp_path, reference):
     """SIGKILL right after chunk 1 is written; --resume flies chunk 2 only; same file."""
     out = tmp_path / "killed.nc"

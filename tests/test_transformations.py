@@ -63,6 +63,7 @@ def fly(wind):
     )
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "make, atol",
     [
@@ -90,6 +91,7 @@ def test_vmap_over_64_wind_fields_equals_loop(make, atol):
     np.testing.assert_allclose(jax.vmap(fly)(stacked).position_n, batched.position_n[:4], atol=atol)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("fixed_step", [True, False], ids=["fixed-step", "adaptive"])
 def test_grad_wrt_wind_parameters_matches_finite_differences(fixed_step):
     """Reverse-mode gradient through diffrax vs central differences.
