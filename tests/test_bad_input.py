@@ -29,8 +29,11 @@ def test_start_below_sea_level_warns_with_the_sign_convention():
     """``position_n=(0, 0, 1000)`` (down = +1000 m, the usual slip) warns, naming the sign
     convention; 1 000 m up and sea level (NASA's check cases start there) do not."""
     model = ja.PointMassQuaternion(ja.aircraft.aerobatic())
-    with pytest.warns(UserWarning, match=r"1000 m below sea level.*position_n=\(0, 0, -1000\)"):
+    with pytest.warns(
+        UserWarning, match=r"1000 m below sea level.*position_n=\(0, 0, -1000\)"
+    ) as w:
         model.initial_state(position_n=(0.0, 0.0, 1000.0), airspeed=60.0)
+    assert w[0].filename == __file__  # attributed to the caller's line
     wgs = ja.SixDofSequential(ja.aircraft.aerobatic(), earth=ja.WGS84(origin_latitude=0.5))
     with pytest.warns(UserWarning, match=r"below sea level"):
         wgs.initial_state(altitude=-5.0, airspeed=60.0)
