@@ -23,6 +23,8 @@ from ._frames import (
     quat_y,
     quat_z,
 )
+from .aircraft import AeroInput
+from .earth import STANDARD_GRAVITY
 from .models import AbstractModel
 from .wind import Calm
 
@@ -41,8 +43,10 @@ class TrimResult(eqx.Module):
     value); ``residual``: the model's steady-flight residual at the solution (6-DoF
     sequential: ``V̇_A, α̇, β̇, ṗ, q̇, ṙ``; point mass: ``V̇_A`` and the two flight-path
     rate errors; plus the heading error when a heading was asked for); ``success``:
-    residual below tolerance, inputs within their limits and the aerodynamic data in
-    range; ``message``: why not, if not.
+    residual below tolerance, inputs within their limits (throttle in [0, 1], surfaces
+    within ``aircraft.deflection_limits``), α inside the aerodynamic data's range
+    (``aero.in_range``) and before the stall (the lift still rising with α); ``message``:
+    why not, if not, and what to try.
     """
 
     state: Any
@@ -76,7 +80,7 @@ def trim(
     wind=None,
     t0: float = 0.0,
     initial_guess=None,
-    tol: float = 1e-8,
+    tol: float | None = None,
     max_steps: int = 256,
     throw: bool = True,
     flight_path_angle: float | None = None,
@@ -94,8 +98,8 @@ def trim(
     **Arguments:**
 
     - ``airspeed`` (m/s), ``altitude`` (m; or ``position_n``, m), ``inclination``
-      (aerodynamic flight-path angle, rad, climb positive), ``turn_rate`` (rad/s about
-      the local vertical, right positive).
+      (aerodynamic flight-path angle, rad, climb positive, in [−π/2, π/2]: anything else
+      is refused), ``turn_rate`` (rad/s about the local vertical, right positive).
     - ``course`` (aerodynamic course, rad, default 0) or ``heading`` (the body's yaw
       angle, rad: the course is then solved for).
     - ``hold``: the constraints, unknown name → value. Default ``{"beta": 0.0}``
@@ -105,16 +109,25 @@ def trim(
     - ``wind`` (a field; default calm), ``t0`` (s).
     - ``initial_guess``: start values, a dict name → value (or, as before, a tuple
       ``(α, bank, *inputs)``).
-    - ``tol`` (residual norm accepted), ``max_steps``, ``throw`` (raise ``ValueError``
-      if no trim is found, else return ``success=False`` with a ``message``).
+    - ``tol`` (residual norm accepted; default 1e-8 in float64, 1e-5 in float32, what
+      the solver reaches in each), ``max_steps``, ``throw`` (raise ``ValueError`` if no
+      usable trim is found, else return ``success=False`` with a ``message``).
     - ``flight_path_angle``, ``position_ned``: the old names of ``inclination`` and
       ``position_n`` (deprecated).
 
+    A trim that balances the equations but cannot be flown is no success either: one
+    with the throttle outside [0, 1] or a surface beyond its deflection limit, with α
+    outside the aerodynamic data, or past the stall (where the lift falls as α grows:
+    the "trim" of a point mass far below its stall speed hangs on its propeller at
+    α ≈ 90°). The message names each input or angle, its range, and what to try (for a
+    stall, the 1-g stall speed at that altitude).
+
     **Returns:** a ``TrimResult`` whose ``state`` is an initial state of ``model``.
     """
+    inclination_name = "inclination"
     if flight_path_angle is not None:
         deprecated("trim(flight_path_angle=...) is now trim(inclination=...) (rad).")
-        inclination = flight_path_angle
+        inclination, inclination_name = flight_path_angle, "flight_path_angle"
     if position_ned is not None:
         deprecated("trim(position_ned=...) is now trim(position_n=...) (navigation frame, m).")
         position_n = position_ned
@@ -122,8 +135,9 @@ def trim(
         raise ValueError(
             f"trim: model must be a jaxaero model (an AbstractModel); got {type(model).__name__}."
         )
-    if not airspeed > 0:
-        raise ValueError(f"trim: airspeed must be positive (m/s); got {airspeed}.")
+    if not (airspeed > 0 and np.isfinite(float(airspeed))):
+        raise ValueError(f"trim: airspeed must be positive and finite (m/s); got {airspeed}.")
+    _check_inclination(inclination, inclination_name)
     if course is not None and heading is not None:
         raise ValueError("trim: give course or heading, not both (heading solves for the course).")
     if position_n is None:
@@ -176,25 +190,35 @@ def trim(
     heading_ = None if heading is None else jnp.asarray(heading, dtype)
     # One compiled program per model structure and set of free unknowns: repeated trims
     # (another speed, altitude or hold value) reuse it instead of re-tracing the solve.
-    jac0, _, num_steps, residual, state, inputs, values, in_range = _solve(
+    jac0, _, num_steps, residual, state, inputs, values, in_range, lift_slope = _solve(
         model, wind, position_n, airspeed_, gamma, psi_dot, t0_, course_, heading_,
         held_values, x0, tuple(free), int(max_steps),
     )  # fmt: skip
     # At the start values (inputs inside their limits, so no saturation hides a column).
     _check_determined(jac0, free, held, name)
     norm = float(jnp.linalg.norm(residual))
+    if tol is None:
+        tol = 1e-8 if jnp.finfo(dtype).bits >= 64 else 1e-5
     message = ""
     if not (np.isfinite(norm) and norm < tol):
+        stall = _stall_speed(model, position_n, airspeed_)
+        below = stall is not None and float(airspeed) < stall
         message = (
             f"trim: no steady flight found at airspeed {float(airspeed):.2f} m/s, altitude "
             f"{-float(position_n[2]):.0f} m, inclination {float(gamma):.3f} rad, turn rate "
             f"{float(turn_rate):.3f} rad/s with hold={held} (residual {norm:.3g} after "
-            f"{int(num_steps)} steps). The aircraft may be below its stall speed, "
-            "need more thrust than it has, or more control deflection than its limits; try "
-            "another speed, another hold, or pass initial_guess=..."
+            f"{int(num_steps)} steps). "
+            + (
+                f"The airspeed is below the aircraft's 1-g stall speed here (about {stall:.0f} "
+                "m/s): try a higher airspeed."
+                if below
+                else "The aircraft may be below its stall speed, need more thrust than it has, "
+                "or more control deflection than its limits; try another speed, another hold, "
+                "or pass initial_guess=..."
+            )
         )
     else:
-        message = _limits_message(model, values, in_range)
+        message = _limits_message(model, values, in_range, lift_slope, position_n, airspeed_)
     success = not message
     if not success and throw:
         raise ValueError(message)
@@ -268,6 +292,17 @@ def _solve(
     sol = optx.least_squares(lambda x, _: point(x)[0], solver, x0, max_steps=max_steps, throw=False)
     residual, (state, inputs, values) = point(sol.value)
     out = model.outputs(t0, state, wind, lambda t, y: inputs)
+    aero = model.aircraft.aero
+    in_range = out.aero_in_range
+    if in_range is None:  # a point mass: its aerodynamics at neutral controls, no rotation
+        zero = jnp.zeros_like(out.alpha)
+        air = AeroInput(out.alpha, out.beta, out.airspeed, out.mach, zero, zero, zero, zero,
+                        zero, zero, out.altitude)  # fmt: skip
+        in_range = aero.in_range(air)
+    # dC_L/dα at the solution (controls neutral): negative past the stall.
+    lift_slope = jax.grad(lambda a: aero.wind_axis_coefficients(a, out.beta, out.mach)[2])(
+        out.alpha
+    )
     return (
         jac0,
         sol.value,
@@ -276,8 +311,70 @@ def _solve(
         state,
         inputs,
         values,
-        out.aero_in_range,
+        in_range,
+        lift_slope,
     )
+
+
+def _check_inclination(inclination, name: str) -> None:
+    """Refuse a flight-path angle outside [−π/2, π/2] (or not finite) before any tracing."""
+    try:
+        gamma = float(inclination)
+    except (TypeError, ValueError):
+        raise ValueError(
+            f"trim: {name} must be a number (the flight-path angle, rad); got {inclination!r}."
+        ) from None
+    if not (np.isfinite(gamma) and abs(gamma) <= np.pi / 2 * (1 + 1e-12)):
+        raise ValueError(
+            f"trim: {name} must be a flight-path angle in [-pi/2, pi/2] rad (climb positive); "
+            f"got {gamma} rad ({np.degrees(gamma):.1f} deg). Angles are in radians: "
+            f"{name}=np.radians(3.0) is a 3 degree climb."
+        )
+
+
+#: α grid (rad) on which the maximum lift coefficient is looked for.
+_ALPHA_GRID = np.linspace(-np.pi / 2, np.pi / 2, 361)
+
+
+@eqx.filter_jit
+def _lift_curve(model, position_n, airspeed):
+    """``C_L`` on ``_ALPHA_GRID`` (β = 0, controls neutral), whether each α is inside the
+    aerodynamic data, and the air density (kg/m³) at ``position_n``."""
+    _, _, altitude = model.earth.geodetic(model.earth.position_from_n(position_n))
+    air = model.atmosphere(altitude)
+    mach = airspeed / air.speed_of_sound
+    aero = model.aircraft.aero
+    alphas = jnp.asarray(_ALPHA_GRID, airspeed.dtype)
+    zero = jnp.zeros_like(airspeed)
+
+    def at(a):
+        inside = aero.in_range(
+            AeroInput(a, zero, airspeed, mach, zero, zero, zero, zero, zero, zero, altitude)
+        )
+        return aero.wind_axis_coefficients(a, zero, mach)[2], inside
+
+    cl, inside = jax.vmap(at)(alphas)
+    return cl, inside, air.density
+
+
+def _stall_speed(model, position_n, airspeed) -> float | None:
+    """The 1-g stall speed (m/s) at the trim's altitude, ``sqrt(2 m g₀ / (ρ S C_L,max))``
+    with ``C_L,max`` the largest lift coefficient inside the aerodynamic data (thrust not
+    counted); ``None`` for a body without lift, or where it cannot be computed."""
+    try:
+        cl, inside, density = _lift_curve(model, position_n, airspeed)
+    except Exception:  # a diagnostic only: never hide the trim's own message
+        return None
+    cl, inside = np.asarray(cl, float), np.asarray(inside, bool)
+    cl_max = float(np.max(np.where(inside & np.isfinite(cl), cl, -np.inf)))
+    aircraft = model.aircraft
+    if not cl_max > 0:
+        return None
+    speed = np.sqrt(
+        2.0 * float(aircraft.mass) * STANDARD_GRAVITY
+        / (float(density) * float(aircraft.reference_area) * cl_max)
+    )  # fmt: skip
+    return float(speed) if np.isfinite(speed) else None
 
 
 def _check_determined(jac, free, held, name):
@@ -300,12 +397,21 @@ def _check_determined(jac, free, held, name):
     )
 
 
-def _limits_message(model, values, in_range) -> str:
-    """Why a converged trim is not a usable one (inputs beyond limits, data out of range)."""
+def _limits_message(model, values, in_range, lift_slope, position_n, airspeed) -> str:
+    """Why a converged trim is not a usable one (inputs beyond their limits, α outside the
+    aerodynamic data or past the stall), with what to try; ``""`` if it is usable."""
     problems = []
+    alpha = float(values["alpha"])
     throttle = values.get("throttle")
-    if throttle is not None and not 0.0 <= float(throttle) <= 1.0:
-        problems.append(f"throttle {float(throttle):.3f} beyond [0, 1]")
+    if throttle is not None and float(throttle) > 1.0:
+        problems.append(
+            f"throttle {float(throttle):.3f} beyond [0, 1] (more thrust than the engine has)"
+        )
+    elif throttle is not None and float(throttle) < 0.0:
+        problems.append(
+            f"throttle {float(throttle):.3f} beyond [0, 1] (negative thrust: the flight "
+            "needs a brake; try a steeper descent or a lower airspeed)"
+        )
     limits = model.aircraft.deflection_limits
     if limits is not None:
         for k, surface in enumerate(("elevator", "aileron", "rudder")):
@@ -313,8 +419,24 @@ def _limits_message(model, values, in_range) -> str:
                 problems.append(
                     f"{surface} {float(values[surface]):.4f} rad beyond ±{float(limits[k]):.4f}"
                 )
-    if in_range is not None and not bool(in_range):
-        problems.append(f"alpha {float(values['alpha']):.3f} rad outside the aerodynamic data")
+    outside = in_range is not None and not bool(in_range)
+    if outside:
+        problems.append(f"alpha {alpha:.3f} rad outside the aerodynamic data's range")
+    stalled = lift_slope is not None and float(lift_slope) < 0.0
+    if stalled:
+        problems.append(
+            f"alpha {alpha:.3f} rad ({np.degrees(alpha):.0f} deg) is past the stall (the lift "
+            f"falls as alpha grows, dC_L/dalpha = {float(lift_slope):.2f} /rad)"
+        )
     if not problems:
         return ""
-    return "trim: the steady flight found is not flyable: " + "; ".join(problems) + "."
+    if stalled or (outside and alpha > 0):
+        stall = _stall_speed(model, position_n, airspeed)
+        advice = (
+            f"The aircraft's 1-g stall speed here is about {stall:.0f} m/s: try a higher airspeed."
+            if stall is not None and float(airspeed) < 1.3 * stall
+            else "Try a higher airspeed, a gentler turn or climb."
+        )
+    else:
+        advice = "Try another airspeed, inclination or turn rate, or another hold."
+    return "trim: the steady flight found is not flyable: " + "; ".join(problems) + ". " + advice

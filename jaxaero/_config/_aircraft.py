@@ -226,6 +226,11 @@ def _from_daveml(table: dict, base_dir: Path, where: str) -> Aircraft:
         path = path if path.is_absolute() else base_dir / path
         if not path.is_file():
             raise ConfigError(f"{join(where, key)}: no such file {str(path)!r}")
+        if path.stat().st_size < 4096 and not path.read_bytes().strip():
+            raise ConfigError(
+                f"{join(where, key)}: {str(path)!r} is empty; it should be a DAVE-ML (.dml, "
+                "XML) file"
+            )
         files[key] = path
     try:
         return from_daveml(

@@ -15,11 +15,14 @@ nested ``schema``), ``"list"`` (optionally with ``items``: a kind or a
 schema for each element) and ``"any"`` (leave it to ``convert``).
 """
 
+import codecs
 import copy
 import difflib
 import math
+import tomllib
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 #: ``Key(default=REQUIRED)``: the key must be given.
@@ -215,3 +218,38 @@ def each(kind: str) -> Callable[[Any, str], dict]:
 def prefixed(where: str, error: ValueError) -> ConfigError:
     """A constructor's ``ValueError`` as a ``ConfigError`` at ``where``."""
     return ConfigError(f"{where}: {error}")
+
+
+def read_toml(path, what: str = "configuration", needs: str = "", empty_ok: bool = False) -> dict:
+    """The TOML file at ``path``, parsed, or a one-line ``ConfigError`` naming it and the
+    fix: missing, empty (``needs``: what the file should hold, for the message; an empty
+    file is ``{}`` if ``empty_ok``), not UTF-8 (TOML files are UTF-8; a UTF-8 byte-order
+    mark is accepted), or not valid TOML.
+
+    Shared by every TOML reader (``jaxaero fit``'s configuration, the sweep scenario).
+    """
+    path = Path(path)
+    where = str(path)
+    if not path.is_file():
+        raise ConfigError(f"no such {what} file {where!r}.")
+    raw = path.read_bytes()
+    if not raw.strip():
+        if empty_ok:
+            return {}
+        extra = f"; it needs {needs}" if needs else ""
+        raise ConfigError(f"{where!r} is empty{extra}.")
+    if raw[:2] in (codecs.BOM_UTF16_LE, codecs.BOM_UTF16_BE):
+        raise ConfigError(f"{where!r} is UTF-16 text; TOML files are UTF-8: save it as UTF-8.")
+    try:
+        text = raw.decode("utf-8").removeprefix("\ufeff")
+    except UnicodeDecodeError as e:
+        before = raw[: e.start]
+        line, column = before.count(b"\n") + 1, e.start - (before.rfind(b"\n") + 1) + 1
+        raise ConfigError(
+            f"{where!r} is not UTF-8 text: byte 0x{raw[e.start]:02x} at line {line}, column "
+            f"{column} cannot be decoded; TOML files are UTF-8: save it as UTF-8."
+        ) from None
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        raise ConfigError(f"{where!r} is not valid TOML: {e}.") from None

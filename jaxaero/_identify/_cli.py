@@ -14,13 +14,12 @@ with the estimates in ``DIR/estimates.json`` and the plots.
 import argparse
 import json
 import sys
-import tomllib
 from pathlib import Path
 
 import numpy as np
 
 from .._config._aircraft import aircraft_from_config, check_aircraft
-from .._config._keys import ConfigError, Key, check, each
+from .._config._keys import ConfigError, Key, check, each, read_toml
 from .._config._registry import MODELS
 from ..io import FlightLog
 from ..wind import Constant
@@ -96,6 +95,10 @@ NEEDED = {
     "aircraft": "an [aircraft] table (name = ..., an [aircraft.daveml] table or a description)",
     "logs": "at least one [[logs]] entry with path = ...",
 }
+NEEDS_ALL = (
+    "params = [...], an [aircraft] table and [[logs]] entries (see jaxaero fit --help and "
+    "docs/fit_toml.md)"
+)
 
 
 def add_fit_parser(subparsers) -> argparse.ArgumentParser:
@@ -140,14 +143,10 @@ def check_config(raw: dict) -> dict:
 def read_config(path) -> dict:
     """The TOML configuration at ``path``, checked, with the defaults filled in (the
     values as written: strings for the solver and the adjoint). Errors are one line,
-    ``FILE: table.key: what is wrong``."""
+    ``FILE: table.key: what is wrong``; a file that is missing, empty, not UTF-8 or not
+    TOML is named with the fix (``_keys.read_toml``)."""
     path = Path(path)
-    try:
-        raw = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise ValueError(f"no such configuration file {str(path)!r}.") from None
-    except tomllib.TOMLDecodeError as e:
-        raise ValueError(f"{str(path)!r} is not valid TOML: {e}.") from None
+    raw = read_toml(path, "configuration", NEEDS_ALL)
     try:
         return check_config(raw)
     except ConfigError as e:
@@ -169,7 +168,8 @@ def build_model(config: dict, path):
 
 def read_logs(config: dict, path) -> list:
     """The ``FlightLog`` of each ``[[logs]]`` entry, paths relative to the configuration
-    file ``path``."""
+    file ``path``. A log that cannot be read (empty, not UTF-8, not a ULog, ...) is a
+    one-line ``ValueError`` ``FILE: logs[k]: <the reader's message, naming the log>``."""
     out = []
     for k, entry in enumerate(config["logs"]):
         log_path = Path(entry["path"])
@@ -178,14 +178,17 @@ def read_logs(config: dict, path) -> list:
             raise ValueError(f"{path}: logs[{k}].path: no such file {str(log_path)!r}.")
         fmt = entry["format"]
         columns, units = entry["columns"] or None, entry["units"] or None
-        if fmt == "csv":
-            log = FlightLog.from_csv(log_path, columns=columns, units=units)
-        elif fmt == "parquet":
-            log = FlightLog.from_parquet(log_path, columns=columns, units=units)
-        elif fmt == "jsbsim":
-            log = FlightLog.from_jsbsim_csv(log_path, columns=columns, units=units)
-        else:
-            log = FlightLog.from_ulog(log_path)
+        try:
+            if fmt == "csv":
+                log = FlightLog.from_csv(log_path, columns=columns, units=units)
+            elif fmt == "parquet":
+                log = FlightLog.from_parquet(log_path, columns=columns, units=units)
+            elif fmt == "jsbsim":
+                log = FlightLog.from_jsbsim_csv(log_path, columns=columns, units=units)
+            else:
+                log = FlightLog.from_ulog(log_path)
+        except ValueError as e:  # the readers' one-line errors, which name the log file
+            raise ValueError(f"{path}: logs[{k}]: {e}") from None
         if entry["t0"] is not None or entry["t1"] is not None:
             t0 = log.time[0] if entry["t0"] is None else entry["t0"]
             t1 = log.time[-1] if entry["t1"] is None else entry["t1"]

@@ -227,6 +227,55 @@ def _initial_sample(log, k: int, model) -> tuple[int, list, list]:
     return i0, init, pos
 
 
+#: The fewest samples a log may have from its first complete initial state on: fewer
+#: cannot show a response, nor estimate a noise level per signal (a floor, not a
+#: guarantee: what a log can identify depends on its excitation).
+MIN_SAMPLES = 10
+
+
+def check_log_lengths(logs, model, signals, n_params: int) -> None:
+    """A one-line ``ValueError`` naming the log and the numbers if a log has fewer than
+    ``MIN_SAMPLES`` samples from its first complete initial state, or if the logs hold no
+    more valid measured values than there are unknowns: ``n_params`` free parameters
+    plus one noise level per fitted signal (``signals``; ``None`` for the equation-error
+    method, which counts samples and estimates no noise level per signal up front)."""
+    total, parts = 0, []
+    for k, log in enumerate(logs):
+        i0, _, _ = _initial_sample(log, k, model)
+        time = np.asarray(log.time, float)
+        n = time.size - i0
+        if n < MIN_SAMPLES:
+            raise ValueError(
+                f"identify: {_label(log, k)} has {n} sample{'' if n == 1 else 's'} from its "
+                f"first complete initial state (t = {time[i0]:.6g} s) on; a fit needs at "
+                f"least {MIN_SAMPLES} per log (MIN_SAMPLES): use a longer log, or leave this "
+                "one out."
+            )
+        if signals:
+            valid = sum(int(np.count_nonzero(_signal(log, s)[1][i0:])) for s in signals)
+            parts.append(
+                f"{_label(log, k)}: {_count(n, 'sample')} x {_count(len(signals), 'signal')}"
+                + ("" if valid == n * len(signals) else f", {valid} valid")
+            )
+        else:
+            valid = n
+            parts.append(f"{_label(log, k)}: {_count(n, 'sample')}")
+        total += valid
+    noise = len(signals) if signals else 0
+    if total <= n_params + noise:
+        levels = f" and {_count(noise, 'noise level')} (one per fitted signal)" if noise else ""
+        raise ValueError(
+            f"identify: the logs hold {_count(total, 'valid measured value')} "
+            f"({'; '.join(parts)}) for {_count(n_params, 'free parameter')}{levels}; a fit "
+            "needs more measured values than unknowns: fit fewer params, more signals, or "
+            "longer logs."
+        )
+
+
+def _count(n: int, noun: str) -> str:
+    return f"{n} {noun}" + ("" if n == 1 else "s")
+
+
 def log_data(log, k: int, model, signals, dtype) -> LogData:
     """The arrays of one log (see ``LogData``); ``ValueError`` if something needed is missing."""
     check_inputs(log, k, model)

@@ -12,6 +12,7 @@ from ..wind import AbstractWindField, Calm
 from ._data import (
     _label,
     check_first_samples,
+    check_log_lengths,
     check_signals,
     default_signals,
     provided_signals,
@@ -152,6 +153,11 @@ def identify(
 
     **Diagnostics** (output error), so that a fit that fails says why:
 
+    - Logs too short for the fit are refused before anything is compiled (both methods),
+      in one line naming the log and the numbers: a log with fewer than ``MIN_SAMPLES``
+      (10) samples from its first complete initial state, or logs that hold no
+      more valid measured values (samples × fitted signals, less masked ones) than there
+      are unknowns (the free parameters, plus one noise level per fitted signal).
     - Before fitting, each log's first samples are compared with the ones after them
       (``_data.first_sample_jumps``): a first sample that jumps against what the next
       ones extrapolate back to, by many times the signal's own sample-to-sample noise
@@ -206,12 +212,14 @@ def identify(
     dtype = jnp.result_type(float) if dtype is None else dtype
 
     if method == "equation_error":
+        check_log_lengths(logs, model, None, len(layout.names))
         return equation_error_result(model, logs, layout, start_values(model, layout, None), wind)
 
     provided = provided_signals(model, wind)
     signals = check_signals(
         logs, default_signals(logs, provided) if signals is None else signals, model, provided
     )
+    check_log_lengths(logs, model, signals, len(layout.names))
     check_first_samples(logs, model, signals)
     if initial == "equation_error":
         start = start_values(model, layout, None)

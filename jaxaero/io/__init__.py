@@ -6,4 +6,5 @@ from ._flight_log import read_ulog as read_ulog
 from ._signals import INPUTS as INPUTS
 from ._signals import MEASUREMENTS as MEASUREMENTS
 from ._signals import SIGNALS as SIGNALS
+from ._ulog import FlightLogWarning as FlightLogWarning
 from ._units import si_factor as si_factor

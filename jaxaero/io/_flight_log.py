@@ -223,6 +223,10 @@ class FlightLog:
 
         **Returns:** the `FlightLog`, with ``metadata["source"]``, ``["columns"]``,
         ``["units"]`` recording what was read.
+
+        A file that is empty, not UTF-8 text (unless `read_csv_kwargs` gives its
+        ``encoding``), not a well-formed table or with fewer than two rows of samples is a
+        one-line ``ValueError`` naming the file and the fix.
         """
         return from_csv(cls, path, columns, units, read_csv_kwargs=read_csv_kwargs, **kwargs)
 
@@ -339,7 +343,13 @@ class FlightLog:
         - `name`, `metadata`, `nan_policy`: as for `FlightLog` (name defaults to the stem).
 
         **Returns:** the `FlightLog`; ``metadata["topics"]`` says which topic and field each
-        signal came from, ``metadata["ulog_info"]`` holds the file's info messages.
+        signal came from, ``metadata["ulog_info"]`` holds the file's info messages,
+        ``metadata["complete"]`` whether the whole file was read.
+
+        A file that is no ULog (or too short to hold the 16-byte header) is a one-line
+        ``ValueError`` naming it. A file cut short (it ends in the middle of a message:
+        logging stopped, or an incomplete copy) or with corrupt data is read as far as it
+        goes, with a `FlightLogWarning` naming the file and how much was read.
         """
         return read_ulog_as(
             cls,

@@ -6,6 +6,7 @@ Each converts the stored units to SI with `jaxaero.io._units.si_factor` and buil
 
 from __future__ import annotations
 
+import codecs
 import os
 from collections.abc import Mapping
 from pathlib import Path
@@ -73,24 +74,123 @@ def _read_table(cls, path, reader, columns, units, kwargs):
     metadata = dict(kwargs.pop("metadata", None) or {})
     metadata.setdefault("source", os.fspath(path))
     kwargs.setdefault("name", Path(path).stem)
-    return from_dataframe(cls, reader(path), columns, units, metadata=metadata, **kwargs)
+    df = reader(path)
+    if len(df) < 2:
+        raise ValueError(
+            f"{os.fspath(path)!r} has {len(df)} row{'' if len(df) == 1 else 's'} of samples "
+            "under its header; a log needs at least two samples (one row per sample)."
+        )
+    return from_dataframe(cls, df, columns, units, metadata=metadata, **kwargs)
+
+
+#: Endings pandas reads as compressed files (not checked as text here).
+_COMPRESSED = (".gz", ".bz2", ".zip", ".xz", ".zst", ".tar")
+#: Byte-order marks of text that is not UTF-8.
+_OTHER_BOMS = {codecs.BOM_UTF16_LE: "UTF-16", codecs.BOM_UTF16_BE: "UTF-16"}
+
+
+def check_text(path, what: str = "CSV file", other: str = "") -> None:
+    """A one-line ``ValueError`` naming ``path`` if it is empty (or blank) or not UTF-8
+    text, with the fix (``other``: how to read it in another encoding, e.g. ``"pass
+    read_csv_kwargs={'encoding': 'latin-1'}"``). Read in chunks: bounded memory."""
+    where = os.fspath(path)
+    alternative = f", or {other}" if other else ""
+    decoder = codecs.getincrementaldecoder("utf-8")()
+    offset, lines, blank = 0, 1, True
+    with open(path, "rb") as f:
+        head = f.read(2)
+        if head in _OTHER_BOMS:
+            raise ValueError(
+                f"{where!r} is {_OTHER_BOMS[head]} text, not UTF-8; save it as UTF-8"
+                + alternative.replace("'latin-1'", "'utf-16'")
+                + "."
+            )
+        f.seek(0)
+        while chunk := f.read(1 << 20):
+            pending = decoder.getstate()[0]
+            try:
+                decoder.decode(chunk)
+            except UnicodeDecodeError as e:
+                before = (pending + chunk)[: e.start]
+                line = lines + before.count(b"\n")
+                column = len(before) - (before.rfind(b"\n") + 1) + 1
+                raise ValueError(
+                    f"{where!r} is not UTF-8 text: byte 0x{(pending + chunk)[e.start]:02x} at "
+                    f"line {line}, column {column} (offset {offset - len(pending) + e.start}) "
+                    f"cannot be decoded; save it as UTF-8{alternative}."
+                ) from None
+            blank = blank and not chunk.strip()
+            lines += chunk.count(b"\n")
+            offset += len(chunk)
+    try:
+        decoder.decode(b"", final=True)
+    except UnicodeDecodeError:
+        raise ValueError(
+            f"{where!r} is not UTF-8 text: it ends inside a multi-byte character (cut "
+            f"short?); save it as UTF-8{alternative}."
+        ) from None
+    if blank:
+        raise ValueError(
+            f"{where!r} is empty{'' if offset == 0 else ' (blank lines only)'}: a {what} needs "
+            "a header line (time and the signal names) and a row per sample."
+        )
+
+
+def _read_csv(path, opts: Mapping[str, Any], what: str = "CSV file", other: str = ""):
+    """``pandas.read_csv(path, **opts)`` with one-line errors naming the file: empty, not
+    UTF-8 (checked first for a local, uncompressed file read with the default encoding),
+    not a well-formed table. ``other``: as for ``check_text``."""
+    import pandas as pd
+
+    where = os.fspath(path) if isinstance(path, str | os.PathLike) else repr(path)
+    local = isinstance(path, str | os.PathLike) and os.path.isfile(path)
+    plain = opts.get("compression", "infer") in (None, "infer")
+    if local and plain and "encoding" not in opts and not str(path).lower().endswith(_COMPRESSED):
+        check_text(path, what, other)
+    alternative = f", or {other}" if other else ""
+    try:
+        return pd.read_csv(path, **opts)
+    except pd.errors.EmptyDataError:
+        raise ValueError(
+            f"{where!r} is empty: a {what} needs a header line (time and the signal names) "
+            "and a row per sample."
+        ) from None
+    except UnicodeDecodeError as e:
+        raise ValueError(
+            f"{where!r} is not {opts.get('encoding', 'UTF-8')} text ({e.reason} at offset "
+            f"{e.start}); save it as UTF-8{alternative}."
+        ) from None
+    except pd.errors.ParserError as e:
+        message = " ".join(str(e).split())
+        raise ValueError(
+            f"{where!r} is not a well-formed CSV table ({message}); every row needs as many "
+            "fields as the header line."
+        ) from None
 
 
 def from_csv(cls, path, columns=None, units=None, *, read_csv_kwargs=None, **kwargs) -> Any:
     """See `FlightLog.from_csv`."""
-    import pandas as pd
-
     opts = {"skipinitialspace": True, **(read_csv_kwargs or {})}
-    return _read_table(cls, path, lambda p: pd.read_csv(p, **opts), columns, units, kwargs)
+    other = "pass read_csv_kwargs={'encoding': 'latin-1'} if that is its encoding"
+    read = lambda p: _read_csv(p, opts, "CSV file", other)  # noqa: E731
+    return _read_table(cls, path, read, columns, units, kwargs)
 
 
 def from_parquet(cls, path, columns=None, units=None, **kwargs) -> Any:
     """See `FlightLog.from_parquet`."""
     import pandas as pd
 
-    return _read_table(
-        cls, path, lambda p: pd.read_parquet(p, engine="pyarrow"), columns, units, kwargs
-    )
+    def read(p):
+        where = os.fspath(p)
+        if os.path.isfile(p) and os.path.getsize(p) == 0:
+            raise ValueError(f"{where!r} is empty (0 bytes): not a Parquet file.")
+        try:
+            return pd.read_parquet(p, engine="pyarrow")
+        except ValueError as e:  # pyarrow's ArrowInvalid: not Parquet, or cut short
+            message = " ".join(str(e).split())
+            raise ValueError(f"{where!r} is not a readable Parquet file ({message}).") from None
+
+    return _read_table(cls, path, read, columns, units, kwargs)
 
 
 # --- JSBSim -----------------------------------------------------------------------------------
@@ -161,7 +261,7 @@ def from_jsbsim_csv(cls, path, columns=None, units=None, **kwargs) -> Any:
     """See `FlightLog.from_jsbsim_csv`."""
     import pandas as pd
 
-    df = pd.read_csv(path, skipinitialspace=True)
+    df = _read_csv(path, {"skipinitialspace": True}, "JSBSim CSV file")
     df.columns = [
         c.strip()[len(_JSBSIM_PREFIX) :] if c.strip().startswith(_JSBSIM_PREFIX) else c.strip()
         for c in df.columns

@@ -2,12 +2,53 @@
 
 from __future__ import annotations
 
+import contextlib
+import io
 import os
+import struct
+import sys
+import warnings
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+_PACKAGE = str(Path(__file__).resolve().parents[1])
+
+
+class FlightLogWarning(UserWarning):
+    """A log read only in part: a ULog file cut short (logging stopped, an incomplete
+    copy) or with corrupt data that was skipped. The message names the file and how much
+    was read."""
+
+
+def _warn(message: str) -> None:
+    """A ``FlightLogWarning`` attributed to the first caller outside jaxaero."""
+    level, frame = 1, sys._getframe(1)
+    while frame is not None and frame.f_code.co_filename.startswith(_PACKAGE):
+        level, frame = level + 1, frame.f_back
+    warnings.warn(message, FlightLogWarning, stacklevel=level + 1)
+
+
+def _complete_up_to(raw: bytes, starts: list[int]) -> int:
+    """Where the last complete message of a ULog ends (bytes): messages are a 3-byte
+    header (uint16 payload size, uint8 type) and the payload, from byte 16 on; a segment
+    of appended data starts at each of ``starts[1:]`` (the FLAG_BITS offsets)."""
+    end = 16
+    for k, start in enumerate(starts):
+        stop = starts[k + 1] if k + 1 < len(starts) else len(raw)
+        pos = start
+        while pos + 3 <= len(raw) and pos < stop:
+            (size,) = struct.unpack_from("<H", raw, pos)
+            if pos + 3 + size > len(raw):
+                break
+            pos += 3 + size
+        end = pos
+        if pos < stop and k + 1 < len(starts):
+            break  # cut before the appended data
+    return min(end, len(raw))
+
 
 # (topic, {signal: field}), best first: a signal is read from the first topic listed for it
 # that the file has (with all its fields). PX4 conventions: vehicle_attitude.q is the
@@ -69,6 +110,7 @@ def read_ulog_as(
     """A `cls` (a `FlightLog`) from a PX4 ULog file; see `FlightLog.from_ulog`."""
     try:
         from pyulog import ULog
+        from pyulog.core import ULogException
     except ImportError as e:  # pragma: no cover - optional dependency
         raise ImportError(
             "FlightLog.from_ulog needs pyulog: pip install 'jaxaero[ulog]' (or pyulog)."
@@ -80,7 +122,25 @@ def read_ulog_as(
             raise ValueError(
                 f"surface_limits keys are {', '.join(_SURFACES)} (rad at full command); got {k!r}."
             )
-    ulog = ULog(os.fspath(path))
+    where = os.fspath(path)
+    raw = Path(path).read_bytes()
+    printed = io.StringIO()  # pyulog prints what it finds corrupt; it is said below instead
+    try:
+        with contextlib.redirect_stdout(printed):
+            ulog = ULog(io.BytesIO(raw))
+    except ULogException as e:
+        raise ValueError(
+            f"{where!r} is not a readable ULog file ({e}; {len(raw)} bytes): a ULog starts "
+            "with the 16-byte header 'ULog' 01 12 35; is it a PX4 .ulg log, and complete?"
+        ) from None
+    offsets = [int(o) for o in getattr(ulog, "_appended_offsets", []) if 16 < int(o) < len(raw)]
+    end = _complete_up_to(raw, [16] + (offsets if ulog.has_data_appended else []))
+    cut = (
+        f"ends in the middle of a message (the last complete one ends at byte {end} of "
+        f"{len(raw)}): it was cut short (logging stopped, or an incomplete copy)"
+        if end < len(raw)
+        else ""
+    )
 
     # signal -> (topic, field); per topic the raw arrays.
     sources: dict[str, tuple[str, str]] = {}
@@ -123,7 +183,8 @@ def read_ulog_as(
         topics = sorted({d.name for d in ulog.data_list})
         raise ValueError(
             f"{os.fspath(path)!r} has none of the topics read "
-            f"({', '.join(sorted(dict(ULOG_TOPICS)))}); it has: {', '.join(topics) or 'no data'}."
+            f"({', '.join(sorted(dict(ULOG_TOPICS)))}); it has: {', '.join(topics) or 'no data'}"
+            + (f"; the file {cut}." if cut else ".")
         )
 
     if rate is not None:
@@ -159,11 +220,21 @@ def read_ulog_as(
                 x[inside] = np.where(on_base.mask[s], on_base[s], np.nan)
             signals[s] = x
 
+    if cut or ulog.file_corruption:
+        read = (
+            f"read {time[-1] - time[0]:.6g} s of data (t = {time[0]:.6g} to {time[-1]:.6g} s "
+            f"since boot, {time.size} samples)"
+            if time.size
+            else "read no samples"
+        )
+        problem = cut or "has corrupt data, which pyulog skipped"
+        _warn(f"{where!r} {problem}; {read}.")
     meta = {
         "source": os.fspath(path),
         "topics": sources,
         "ulog_info": dict(ulog.msg_info_dict),
         "start_timestamp_us": int(ulog.start_timestamp),
+        "complete": not cut and not ulog.file_corruption,
     }
     meta.update(metadata or {})
     return cls(
