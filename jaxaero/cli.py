@@ -1,7 +1,8 @@
 """The ``jaxaero`` command line: ``sweep``, ``simulate`` and ``fit``.
 
     jaxaero sweep [--config FILE] [--n N] [--seed S] [--out PATH] [--overwrite] [--resume]
-                  [--coordinator HOST:PORT --num-processes P --process-id I]
+                  [--coordinator HOST:PORT --num-processes P --process-id I
+                   [--distributed-timeout S]]
     jaxaero simulate [--config FILE] [--seed S] [--out PNG] [--overwrite]
     jaxaero fit CONFIG.toml [--out DIR] [--overwrite]
 
@@ -13,7 +14,11 @@ scenario as TOML, to edit into your own ``--config`` file.
 
 Exit status 0 on success; on a refusal or an error, one line on stderr saying
 why, and status 1 (2 for a malformed command line). Ctrl-C: one line saying how many
-flights are saved and that ``--resume`` finishes the sweep; status 130.
+flights are saved and that ``--resume`` finishes the sweep; status 130. Warnings (a
+chunk file flown again on resume, a stale lock taken over) are one line each,
+``jaxaero sweep: warning: ...``. The output paths are checked before anything is
+flown: ``sweep --out`` a ``.nc`` file in an existing folder, ``simulate --out`` a
+``.png`` file.
 
 The help texts (``jaxaero sweep --help``) are plain text: no reStructuredText markup.
 """
@@ -24,12 +29,18 @@ import argparse
 import os
 import sys
 import time
+import warnings
 from pathlib import Path
 
 import jax
 
 from ._simulate import simulate
 from ._sweep import OUTCOMES, SweepInterrupted, result_code, result_name, sweep
+from ._sweep._distributed import DEFAULT_TIMEOUT
+from ._sweep._distributed import check_arguments as check_processes
+from ._sweep._distributed import start as start_processes
+from ._sweep._driver import seed_key
+from ._sweep._store import check_out
 from .plotting import plot_sweep, plot_trajectory
 
 _COMMANDS = {  # name: (help, description, epilog), plain text (argparse prints it as is)
@@ -65,7 +76,7 @@ def _sweep_parser(sub):
     p = _scenario_parser(sub, "sweep")
     p.add_argument("--n", type=int, help="number of wind fields (overrides [sweep] n)")
     p.add_argument("--seed", type=int, help="random seed (overrides [sweep] seed)")
-    p.add_argument("--out", type=Path, help="result file (overrides [output] path)")
+    p.add_argument("--out", type=Path, help="result file, ending in .nc (overrides [output] path)")
     p.add_argument("--plots", type=str, help="plot folder, '' for none (overrides [output] plots)")
     p.add_argument("--chunk-size", type=int, help="flights per chunk (overrides [sweep])")
     p.add_argument("--overwrite", action="store_true", help="replace an existing result file")
@@ -77,13 +88,21 @@ def _sweep_parser(sub):
     p.add_argument("--coordinator", help="HOST:PORT of process 0 (jax.distributed)")
     p.add_argument("--num-processes", type=int, help="number of processes (jax.distributed)")
     p.add_argument("--process-id", type=int, help="this process's index (jax.distributed)")
+    p.add_argument(
+        "--distributed-timeout",
+        type=float,
+        default=DEFAULT_TIMEOUT,
+        metavar="SECONDS",
+        help="how long each process waits for the coordinator and for the other processes "
+        f"at start-up (default {DEFAULT_TIMEOUT} s)",
+    )
     p.set_defaults(func=_sweep)
 
 
 def _simulate_parser(sub):
     p = _scenario_parser(sub, "simulate")
     p.add_argument("--seed", type=int, help="turbulence realisation seed")
-    p.add_argument("--out", type=Path, default=Path("flight.png"), help="plot file (PNG)")
+    p.add_argument("--out", type=Path, default=Path("flight.png"), help="plot file, ending in .png")
     p.add_argument("--overwrite", action="store_true", help="replace an existing plot")
     p.set_defaults(func=_simulate)
 
@@ -112,23 +131,16 @@ def _enable_x64():
 
 
 def _distributed(args):
-    given = [args.coordinator, args.num_processes, args.process_id]
-    if all(v is None for v in given):
-        return
-    if any(v is None for v in given):
-        raise ValueError(
-            "--coordinator, --num-processes and --process-id go together (the arguments of "
-            "jax.distributed.initialize)"
+    """``jax.distributed`` started (if asked for), the processes in step; one line if not.
+
+    The processes meet on the coordinator's port, start ``jax.distributed`` and make their
+    cross-process connections together, each wait bounded by --distributed-timeout, so
+    that one compiling longer than another cannot time out Gloo's fixed 30 s rendezvous.
+    """
+    if check_processes(args.coordinator, args.num_processes, args.process_id):
+        start_processes(
+            args.coordinator, args.num_processes, args.process_id, timeout=args.distributed_timeout
         )
-    if args.num_processes < 1 or not 0 <= args.process_id < args.num_processes:
-        raise ValueError(
-            f"--process-id must be in 0..{args.num_processes - 1} and --num-processes ≥ 1"
-        )
-    jax.distributed.initialize(
-        coordinator_address=args.coordinator,
-        num_processes=args.num_processes,
-        process_id=args.process_id,
-    )
 
 
 def _plot_files(folder: Path, prefix: str) -> list[Path]:
@@ -161,12 +173,16 @@ def _sweep(args) -> int:
         return 0
     if args.overwrite and args.resume:
         raise ValueError("choose --overwrite or --resume, not both")
+    if args.out is not None and not args.process_id:  # process 0 writes it
+        check_out(args.out, "--out")  # before the scenario's trim compiles anything
     if args.coordinator is None:
         _cpu_devices()
     _distributed(args)
     _enable_x64()
     scen = scenario_mod.load(args.config, overrides=_overrides(args))
     out = Path(args.out) if args.out is not None else Path(scen.settings["output"]["path"])
+    if args.out is None and jax.process_index() == 0:
+        check_out(out, "[output] path")
     plots = scen.settings["output"]["plots"]
     plot_dir = Path(plots) if plots else None
     writer = jax.process_index() == 0
@@ -216,15 +232,26 @@ def _sweep(args) -> int:
     return 0
 
 
+def _check_plot_path(path: Path):
+    """Refuse a ``simulate --out`` that ``plot_trajectory`` could not write, before flying."""
+    if path.is_dir():
+        raise ValueError(
+            f"--out: {path} is a folder; give a PNG file path (e.g. {path / 'flight.png'})"
+        )
+    if path.suffix.lower() != ".png":
+        raise ValueError(f"--out: the plot is a PNG file and its name must end in .png; got {path}")
+
+
 def _simulate(args) -> int:
+    _check_plot_path(Path(args.out))
+    if Path(args.out).exists() and not args.overwrite:
+        raise FileExistsError(f"{args.out} exists; pass --overwrite to replace it")
     _enable_x64()
     from ._config import _scenario as scenario_mod
 
     overrides = {"sweep": {"seed": args.seed}} if args.seed is not None else None
     scen = scenario_mod.load(args.config, overrides=overrides)
-    if Path(args.out).exists() and not args.overwrite:
-        raise FileExistsError(f"{args.out} exists; pass --overwrite to replace it")
-    key = jax.random.PRNGKey(scen.settings["sweep"]["seed"])
+    key = seed_key(scen.settings["sweep"]["seed"])
     field = scen.wind.field(scenario_mod.mean_parameters(scen.wind), key)
     ts = jax.numpy.linspace(0.0, scen.t1, scen.settings["solver"]["num_times"])
     s = scen.settings["solver"]
@@ -276,8 +303,15 @@ def main(argv=None) -> int:
     if args.command is None:
         parser.print_help()
         return 2
+
+    def show(message, category, filename, lineno, file=None, line=None):
+        text = " ".join(str(message).split()).removeprefix("sweep: ")
+        print(f"jaxaero {args.command}: warning: {text}", file=sys.stderr)
+
     try:
-        return int(args.func(args) or 0)
+        with warnings.catch_warnings():
+            warnings.showwarning = show  # one line each, as the errors
+            return int(args.func(args) or 0)
     except KeyboardInterrupt as e:
         print(f"jaxaero: {_interrupted(e)}", file=sys.stderr)
         return 130

@@ -1,5 +1,7 @@
 """Sweeps across devices and processes, and a sweep killed mid-run: same file as one process.
 
+Also processes that start out of step (issue 17), or that cannot meet: one line each.
+
 Each case runs ``tests/sweep_case.py`` in fresh Python processes (the device count and
 ``jax.distributed`` must be set before JAX starts) and compares the file it writes with
 the same sweep run here on one device.
@@ -86,10 +88,8 @@ def _free_port():
         return sock.getsockname()[1]
 
 
-@pytest.mark.slow
-def test_two_processes_equal_one(tmp_path, reference):
-    """`jax.distributed` on localhost, 2 processes × 2 devices; process 0 writes the file."""
-    out = tmp_path / "two.nc"
+def _two_processes(out, *extra, timeout=600):
+    """The case as 2 `jax.distributed` processes × 2 devices on localhost: (code, out, err)."""
     env = {**os.environ, "PYTHONPATH": str(HERE)}
     port = _free_port()
     procs = [
@@ -106,19 +106,124 @@ def test_two_processes_equal_one(tmp_path, reference):
                 "2",
                 "--process-id",
                 str(i),
+                *map(str, extra),
             ],
             stdout=subprocess.PIPE,
             stderr=subprocess.PIPE,
             text=True,
             env=env,
-        )  # fmt: skip
+        )
         for i in range(2)
     ]
-    outputs = [p.communicate(timeout=300) for p in procs]
-    for p, (o, e) in zip(procs, outputs, strict=True):
-        assert p.returncode == 0, f"{o}\n{e[-4000:]}"
-    assert "devices 4 processes 2" in outputs[0][0]
+    try:
+        outputs = [p.communicate(timeout=timeout) for p in procs]
+    finally:
+        for p in procs:
+            if p.poll() is None:
+                p.kill()
+                p.wait()
+    return [(p.returncode, o, e) for p, (o, e) in zip(procs, outputs, strict=True)]
+
+
+def _check_two(runs, out, reference):
+    for code, o, e in runs:
+        assert code == 0, f"{o}\n{e[-4000:]}"
+    assert "devices 4 processes 2" in runs[0][1]
     _same(out, reference)
+
+
+@pytest.mark.slow
+def test_two_processes_equal_one(tmp_path, reference):
+    """`jax.distributed` on localhost, 2 processes × 2 devices; process 0 writes the file."""
+    out = tmp_path / "two.nc"
+    _check_two(_two_processes(out), out, reference)
+
+
+@pytest.mark.slow
+def test_two_processes_every_time(tmp_path, reference):
+    """Three two-process sweeps in a row (issue 17: 2 of 4 failed on a loaded machine)."""
+    for k in range(3):
+        out = tmp_path / f"two_{k}.nc"
+        _check_two(_two_processes(out), out, reference)
+
+
+@pytest.mark.slow
+def test_late_process_still_joins(tmp_path, reference):
+    """Process 1 starts flying 40 s after process 0, as when it compiles that much longer.
+
+    Before issue 17 this failed every time: the first gather over all devices made
+    process 0 wait for process 1's Gloo address with a fixed 30 s deadline
+    (``Gloo context initialization failed: DEADLINE_EXCEEDED: GetKeyValue() timed out``).
+    """
+    out = tmp_path / "late.nc"
+    _check_two(_two_processes(out, "--late", 40), out, reference)
+
+
+_CLI_ENV = {**os.environ, "XLA_FLAGS": "--xla_force_host_platform_device_count=2"}
+
+
+def _cli_command(*args):
+    return [sys.executable, "-m", "jaxaero.cli", "sweep", *map(str, args)]
+
+
+def _cli(*args, timeout=120):
+    return subprocess.run(
+        _cli_command(*args), capture_output=True, text=True, env=_CLI_ENV, timeout=timeout
+    )
+
+
+def test_no_coordinator_one_line(tmp_path):
+    """Process 1 alone, its coordinator never up: exit 1 and one line saying what to check."""
+    port = _free_port()
+    proc = _cli("--n", 4, "--out", tmp_path / "r.nc", "--plots", "", "--coordinator",
+                f"127.0.0.1:{port}", "--num-processes", 2, "--process-id", 1,
+                "--distributed-timeout", 3)  # fmt: skip
+    assert proc.returncode == 1, proc.stderr[-2000:]
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1, proc.stderr[-2000:]
+    assert lines[0].startswith("jaxaero sweep: error:")
+    assert f"127.0.0.1:{port}" in lines[0]
+    assert "within 3 s" in lines[0]
+    assert "--num-processes" in lines[0] and "firewall" in lines[0]
+    assert not (tmp_path / "r.nc").exists()
+
+
+def test_coordinator_port_taken_one_line(tmp_path):
+    """Process 0 on a port something listens on: exit 1 and one line naming the port."""
+    with socket.socket() as busy:
+        busy.bind(("127.0.0.1", 0))
+        busy.listen()
+        port = busy.getsockname()[1]
+        proc = _cli("--n", 4, "--out", tmp_path / "r.nc", "--plots", "", "--coordinator",
+                    f"127.0.0.1:{port}", "--num-processes", 2, "--process-id", 0,
+                    "--distributed-timeout", 3)  # fmt: skip
+    assert proc.returncode == 1, proc.stderr[-2000:]
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1, proc.stderr[-2000:]
+    assert f"127.0.0.1:{port}" in lines[0] and f"port {port} is in use" in lines[0]
+
+
+def test_different_num_processes_one_line(tmp_path):
+    """Process 0 told 2 processes, process 1 told 3: both exit 1, one line saying which."""
+    port = _free_port()
+    common = ("--n", 4, "--out", tmp_path / "r.nc", "--plots", "", "--coordinator",
+              f"127.0.0.1:{port}", "--distributed-timeout", 60)  # fmt: skip
+    procs = [
+        subprocess.Popen(
+            _cli_command(*common, "--num-processes", count, "--process-id", i),
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+            env=_CLI_ENV,
+        )
+        for i, count in ((0, 2), (1, 3))
+    ]
+    for p in procs:
+        _, err = p.communicate(timeout=180)
+        assert p.returncode == 1, err[-2000:]
+        lines = err.strip().splitlines()
+        assert len(lines) == 1, err[-2000:]
+        assert "process 1 was started with --num-processes 3, process 0 with 2" in lines[0]
 
 
 @pytest.mark.slow

@@ -11,7 +11,6 @@ are checked by ``_keys`` against ``SCHEMA``; names resolve in ``_registry``.
 
 from __future__ import annotations
 
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -25,7 +24,7 @@ from .._trim import trim
 from ..models import PointMassInputs
 from ..sampling import WindDistribution
 from ..sampling._toml import SCHEMAS as WIND_SCHEMAS
-from ._keys import ConfigError, Key, check
+from ._keys import ConfigError, Key, check, read_toml
 from ._registry import AIRCRAFT, EARTHS, MANEUVERS, MODELS, OUTCOMES
 
 DEFAULT_TOML = """\
@@ -33,7 +32,7 @@ DEFAULT_TOML = """\
 
 [sweep]
 n = 1000                 # number of sampled wind fields
-seed = 0
+seed = 0                 # 0 … 2**64 − 1
 chunk_size = 250         # flights per chunk (memory is bounded by it)
 outcomes = ["final_north", "final_east", "final_altitude", "min_altitude", "max_load_factor"]
 save_paths = true        # keep each flight's path (for the 3-D bundle plot)
@@ -64,7 +63,7 @@ name = "half_cuban_eight"   # half_cuban_eight | loop | vertical_climb_with_roll
 rtol = 1e-6
 atol = 1e-6
 max_steps = 16384
-num_times = 201          # saved times over the flight
+num_times = 201          # saved times over the flight (≥ 2: from its start to its end)
 
 [output]
 path = "sweep.nc"        # result file (NetCDF)
@@ -78,7 +77,7 @@ _POSITIVE_INT = Key("int", positive=True)
 GATE = {k: _NUMBER for k in ("time", "north", "east", "down")}
 SWEEP = {
     "n": Key("int", 1000, positive=True),
-    "seed": Key("int", 0),
+    "seed": Key("int", 0, help="0 … 2**64 − 1"),
     "chunk_size": Key("int", 250, positive=True),
     "outcomes": Key(
         "list",
@@ -128,7 +127,7 @@ SCHEMA: dict[str, Key] = {
             "rtol": Key("float", 1e-6, positive=True),
             "atol": Key("float", 1e-6, positive=True),
             "max_steps": Key("int", 16384, positive=True),
-            "num_times": Key("int", 201, positive=True),
+            "num_times": Key("int", 201, positive=True, help="≥ 2"),
         },
     ),
     "output": Key(
@@ -214,6 +213,16 @@ def _merge(raw: dict) -> dict:
         settings = check(raw, SCHEMA)
     except ConfigError as e:
         raise ConfigError(f"configuration: {e}") from None
+    seed = settings["sweep"]["seed"]
+    if not 0 <= seed < 2**64:
+        raise _err("sweep.seed", f"must be an integer in 0 … 2**64 − 1 (e.g. 0); got {seed}")
+    num_times = settings["solver"]["num_times"]
+    if num_times < 2:
+        raise _err(
+            "solver.num_times",
+            "must be ≥ 2: the first and last saved times are the start and the end of the "
+            f"flight (the final_* outcomes are read at the last); got {num_times}",
+        )
     if settings["wind"] is None:
         settings["wind"] = _default_wind_config()
     return settings
@@ -232,12 +241,10 @@ def load(path=None, *, overrides: dict | None = None) -> Scenario:
     raw: dict = {}
     if path is not None:
         path = Path(path)
-        if not path.is_file():
-            raise ConfigError(f"configuration: {path} does not exist or is not a file")
         try:
-            raw = tomllib.loads(path.read_text())
-        except tomllib.TOMLDecodeError as e:
-            raise ConfigError(f"configuration: {path} is not valid TOML ({e})") from None
+            raw = read_toml(path, empty_ok=True)  # an empty file: every default
+        except ConfigError as e:
+            raise ConfigError(f"configuration: {e}") from None
     for section, values in (overrides or {}).items():
         raw.setdefault(section, {})
         if isinstance(raw[section], dict):
@@ -283,9 +290,11 @@ def build(raw: dict) -> Scenario:
         course=course,
     )
     if "trim" in maneuver.tags:
-        trimmed = trim(model, airspeed=ini["airspeed"], altitude=ini["altitude"], course=course)
+        trimmed = trim(
+            model, airspeed=ini["airspeed"], altitude=ini["altitude"], course=course, throw=False
+        )
         if not bool(trimmed.success):
-            raise _err("initial", "could not trim level flight at this airspeed and altitude")
+            raise _err("initial", trimmed.message.removeprefix("trim: "))
         controls = trimmed.inputs
         for key in ("alpha", "throttle"):
             if key in model.initial_keywords:

@@ -8,6 +8,7 @@ gathered (the chunks joined into one dataset or file).
 import contextlib
 import dataclasses
 import math
+import warnings
 from collections.abc import Callable, Mapping
 from pathlib import Path
 
@@ -19,6 +20,7 @@ import numpy as np
 from .._checks import require_type
 from ..models import AbstractModel
 from ..sampling import WindDistribution
+from ._distributed import connect_collectives
 from ._flight import (
     Flight,
     broadcast,
@@ -32,7 +34,7 @@ from ._flight import (
 from ._outcomes import component_names, resolve_outcomes
 from ._progress import Progress, SweepInterrupted, hint_cores
 from ._result import SweepResult
-from ._store import Store, chunk_dataset, disk_error, file_attrs, manifest
+from ._store import Store, check_out, chunk_dataset, file_attrs, manifest, write_error
 
 _EXAMPLES = {
     "solver": "diffrax.Tsit5()",
@@ -85,8 +87,10 @@ def sweep(
       air-relative in each sampled wind).
     - ``wind``: a ``jaxaero.sampling.WindDistribution``.
     - ``n``: number of samples (≥ 1). ``t1``, ``t0``: flight time span, s.
-    - ``key``: integer seed or ``jax.random.PRNGKey``. Sample *i* depends only on
-      ``(key, i)``, so the result does not depend on ``chunk_size`` or on the devices.
+    - ``key``: an integer seed in 0 … 2**64 − 1 (the key ``jax.random.PRNGKey(seed)``
+      gives with 64-bit integers, whether or not ``jax_enable_x64`` is on) or a key from
+      ``jax.random.PRNGKey`` / ``jax.random.key``. Sample *i* depends only on ``(key, i)``,
+      so the result does not depend on ``chunk_size`` or on the devices.
     - ``controls``: as for ``simulate`` (schedule, autopilot, constant inputs).
     - ``outcomes``: built-in names (``OUTCOMES``: ``"final_altitude"``,
       ``"min_altitude"``, ``"max_load_factor"``, …; each with its units), ``(name, fn)``
@@ -95,8 +99,10 @@ def sweep(
       vector (flattened to ``name_0``, ``name_1``, …). Units are CF strings (``"m"``,
       ``"m s-1"``, ``"1"``), unknown (``""``) if not given. Default: final north, east and
       altitude, minimum altitude, maximum load factor. Outcomes of a failed flight are NaN.
-    - ``ts``: save times (default 201 points over ``[t0, t1]``); extrema and the
-      saved paths use them.
+    - ``ts``: save times (default 201 points over ``[t0, t1]``): at least 2, increasing,
+      within ``[t0, t1]`` and the last at ``t1`` (the ``final_*`` outcomes are read at the
+      last save, so that they are the end of the flight); extrema and the saved paths use
+      them.
     - ``save_paths``: also keep each flight's position at ``ts``.
     - ``sensitivities``: also compute, per sample, the Jacobian of the outcomes
       with respect to the wind parameters (``jax.jacfwd`` through the solver with
@@ -104,10 +110,20 @@ def sweep(
     - ``chunk_size``: samples flown at once (rounded up to a multiple of the number of
       devices); memory is bounded by it, not by ``n`` (plus at most 256 MB of finished
       chunks' results kept for the final gather, so that it need not read them back).
-    - ``out``: NetCDF path to write (default: keep in memory). Refuses to replace an
-      existing file unless ``overwrite``; ``resume`` continues an interrupted sweep
-      from ``out.partial`` (or returns ``out`` if it is complete), after checking that
-      the settings match.
+    - ``out``: NetCDF path to write, ending in ``.nc``, in an existing folder (default:
+      keep in memory); checked before anything is flown. Refuses to replace an existing
+      file unless ``overwrite``; ``resume`` continues an interrupted sweep from
+      ``out.partial`` (or returns ``out`` if it is complete), after checking that the
+      settings and the fingerprint of the inputs match: the model, wind distribution,
+      ``y0``, controls, solver options, outcomes and times, arrays by value (functions,
+      such as a lambda ``y0`` or outcome, by qualified name and the values they close
+      over: their code is not fingerprinted). Each chunk file carries the run's
+      fingerprint and its sample range; on resume one that is unreadable (truncated),
+      from another run or of another range is flown again, with a warning naming it.
+      While a sweep writes ``out`` it holds ``out.lock`` (its pid): a second sweep of
+      the same ``out`` is refused; a lock left by a process that is gone is taken over,
+      with a warning. A failed write names its cause (a full disk, the file-size limit,
+      the chunk folder removed, or the error itself).
     - ``progress``: report on stderr (default ``None``, as ``True``): one line while the
       chunk program compiles, then a progress bar when stderr is a terminal, otherwise
       a plain line (``sweep: 400/1000 flights (40 %) in 12 s, ETA 18 s``) every tenth of
@@ -130,13 +146,18 @@ def sweep(
 
     **Returns:** a ``SweepResult`` (``.dataset``, ``.summary()``, statistics).
 
-    **Raises:** ``SweepInterrupted`` (a ``KeyboardInterrupt``) on Ctrl-C, saying how many
-    flights are saved in ``out.partial`` and that ``resume=True`` finishes the sweep.
+    **Raises:** ``ValueError`` (one line naming the argument and the fix) for arguments it
+    cannot run with, before anything is flown; ``SweepInterrupted`` (a
+    ``KeyboardInterrupt``) on Ctrl-C, saying how many flights are saved in
+    ``out.partial`` and that ``resume=True`` finishes the sweep.
     """
     _check_sweep(model, wind, n, chunk_size, t0, t1, overwrite, resume)
     _check_simulate_options(solver, stepsize_controller, adjoint, dt0, sensitivities)
+    _check_ts(ts, t0, t1)
+    if out is not None and jax.process_count() == 1:
+        check_out(Path(out))  # with several processes process 0 checks it, in Store.prepare
     key, seed = _key_and_seed(key)
-    outcome_fns = resolve_outcomes(outcomes)
+    resolve_outcomes(outcomes)  # an unknown outcome is refused before the compiling line
     default_devices = devices is None
     devices = list(jax.devices() if devices is None else devices)
     report = Progress(int(n), show=(progress is None or bool(progress)) and _writer())
@@ -144,14 +165,87 @@ def sweep(
         if default_devices:
             hint_cores()
         report.compiling(len(devices))
+    flight = make_flight(
+        model,
+        y0,
+        wind,
+        key=key,
+        controls=controls,
+        outcomes=outcomes,
+        t0=t0,
+        t1=t1,
+        ts=ts,
+        save_paths=save_paths,
+        sensitivities=sensitivities,
+        solver=solver,
+        rtol=rtol,
+        atol=atol,
+        max_steps=max_steps,
+        stepsize_controller=stepsize_controller,
+        dt0=dt0,
+        adjoint=adjoint,
+    )
+    plan = _plan(
+        flight,
+        np.asarray(flight.ts),
+        n=int(n),
+        key=key,
+        seed=seed,
+        chunk_size=chunk_size,
+        num_devices=len(devices),
+        config=config,
+    )
+    store = None
+    if out is not None:
+        store = Store(Path(out), plan.manifest, overwrite=overwrite, resume=resume)
+    try:
+        # Across processes: every process in step, and the cross-process connections made
+        # now, before a process that compiles longer than another can time out Gloo's
+        # fixed 30 s rendezvous at the first gather (a no-op in one process).
+        connect_collectives(devices)
+        done = _chunks_done(store, plan.num_chunks)
+        if done is None:
+            return SweepResult.open(store.out) if _writer() else SweepResult(None, store.out)
+        try:
+            kept = _run(plan, store, done, devices, report=report, callback=callback)
+            return _gather(plan, store, kept)
+        except KeyboardInterrupt as e:
+            raise _interrupted(plan, store, done).with_traceback(e.__traceback__) from None
+    finally:
+        if store is not None:
+            store.release()  # out.lock, on success, error and Ctrl-C alike
+
+
+def make_flight(
+    model,
+    y0,
+    wind,
+    *,
+    key,
+    controls=None,
+    outcomes=None,
+    t0: float = 0.0,
+    t1: float,
+    ts=None,
+    save_paths: bool = False,
+    sensitivities: bool = False,
+    solver=None,
+    rtol: float = 1e-6,
+    atol: float = 1e-6,
+    max_steps: int = 16384,
+    stepsize_controller=None,
+    dt0=None,
+    adjoint=None,
+) -> Flight:
+    """The ``Flight`` that ``sweep`` flies for these arguments (``key`` a raw key)."""
     dtype = state_dtype(y0, wind, key)
     ts = jnp.linspace(t0, t1, 201, dtype=dtype) if ts is None else jnp.asarray(ts, dtype)
-    flight = Flight(
+    return Flight(
         model=model,
         y0=y0,
         wind=wind,
         controls=controls,
-        outcome_fns=outcome_fns,
+        outcome_fns=resolve_outcomes(outcomes),
         ts=tuple(float(x) for x in np.asarray(ts)),
         t0=float(t0),
         t1=float(t1),
@@ -166,27 +260,6 @@ def sweep(
         save_paths=bool(save_paths),
         sensitivities=bool(sensitivities),
     )
-    plan = _plan(
-        flight,
-        np.asarray(ts),
-        n=int(n),
-        key=key,
-        seed=seed,
-        chunk_size=chunk_size,
-        num_devices=len(devices),
-        config=config,
-    )
-    store = None
-    if out is not None:
-        store = Store(Path(out), plan.manifest, overwrite=overwrite, resume=resume)
-    done = _chunks_done(store, plan.num_chunks)
-    if done is None:
-        return SweepResult.open(store.out) if _writer() else SweepResult(None, store.out)
-    try:
-        kept = _run(plan, store, done, devices, report=report, callback=callback)
-        return _gather(plan, store, kept)
-    except KeyboardInterrupt as e:
-        raise _interrupted(plan, store, done).with_traceback(e.__traceback__) from None
 
 
 def _will_fly(out, overwrite: bool, resume: bool) -> bool:
@@ -244,11 +317,66 @@ def _check_simulate_options(solver, stepsize_controller, adjoint, dt0, sensitivi
         )
 
 
+def _check_ts(ts, t0, t1):
+    """Raise ``ValueError`` unless ``ts`` (if given) are ≥ 2 increasing times ending at ``t1``."""
+    if ts is None:
+        return
+    try:
+        times = np.asarray(ts, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(
+            f"sweep(ts=...): must be a 1-D array of save times, s; got {type(ts).__name__}."
+        ) from None
+    hint = "e.g. ts=jnp.linspace(t0, t1, 201)"
+    if times.ndim != 1 or times.size < 2:
+        raise ValueError(
+            f"sweep(ts=...): give at least 2 save times, the last at t1 (the final_* outcomes "
+            f"are read at the last save; {hint}); got {times.size} time(s)."
+        )
+    if not np.all(np.isfinite(times)) or not np.all(np.diff(times) > 0):
+        raise ValueError(f"sweep(ts=...): the save times must be finite and increase ({hint}).")
+    tol = 8 * float(np.finfo(np.float32).eps) * max(1.0, abs(float(t0)), abs(float(t1)))
+    if times[0] < float(t0) - tol or abs(times[-1] - float(t1)) > tol:
+        raise ValueError(
+            f"sweep(ts=...): the save times must lie in [t0, t1] and end at t1 = {float(t1):g} s "
+            f"(the final_* outcomes are read at the last save; {hint}); got "
+            f"{times[0]:g} … {times[-1]:g} s."
+        )
+
+
+SEED_LIMIT = 2**64
+"""Integer seeds are 0 … 2**64 − 1: the two 32-bit words of a raw ``uint32[2]`` key."""
+
+
+def seed_key(seed: int) -> jax.Array:
+    """The raw ``uint32[2]`` key of an integer seed: ``[seed >> 32, seed & (2**32 − 1)]``.
+
+    That is ``jax.random.PRNGKey(seed)`` with 64-bit integers, built without it, so that a
+    seed gives the same key whether or not ``jax_enable_x64`` is on (without it
+    ``PRNGKey`` keeps only the low 32 bits: seeds 0 and 2**32 would draw the same
+    samples) and for seeds ≥ 2**63, which ``PRNGKey`` cannot take.
+    """
+    seed = int(seed)
+    return jnp.asarray(np.asarray([seed >> 32, seed & 0xFFFFFFFF], dtype=np.uint32))
+
+
 def _key_and_seed(key) -> tuple[jax.Array, int | None]:
     """``sweep(key=...)`` as a raw ``uint32[2]`` key, and the seed when an integer was given."""
+    usage = (
+        "pass an integer seed in 0 … 2**64 − 1 (e.g. key=0) or a key from jax.random.PRNGKey(seed)"
+    )
+    if isinstance(key, bool | np.bool_):
+        raise ValueError(f"sweep(key=...): {usage}; got the boolean {key!r}.")
     if isinstance(key, int | np.integer):
-        return jax.random.PRNGKey(int(key)), int(key)
-    key = jnp.asarray(key)
+        if not 0 <= int(key) < SEED_LIMIT:
+            raise ValueError(f"sweep(key=...): {usage}; got {int(key)}, out of that range.")
+        return seed_key(int(key)), int(key)
+    if key is None or isinstance(key, str | bytes | float | complex | np.floating):
+        raise ValueError(f"sweep(key=...): {usage}; got the {type(key).__name__} {key!r}.")
+    try:
+        key = jnp.asarray(key)
+    except (TypeError, ValueError):
+        raise ValueError(f"sweep(key=...): {usage}; got a {type(key).__name__}.") from None
     if jnp.issubdtype(key.dtype, jax.dtypes.prng_key):
         key = jax.random.key_data(key)
     if key.shape != (2,) or key.dtype != jnp.uint32:
@@ -314,7 +442,8 @@ def _chunks_done(store: Store | None, num_chunks: int) -> np.ndarray | None:
     """Which chunks are on disk already; ``None`` if the result file is complete.
 
     Process 0 decides (the others may not see its disk) and tells the others; a refusal
-    (existing file, other settings) raises on every process.
+    (existing file, other settings, another sweep's lock) raises on every process. What
+    the store noted (chunk files to fly again, a stale lock taken over) is warned.
     """
     status = np.zeros(num_chunks + 1, np.int32)
     error = None
@@ -326,6 +455,8 @@ def _chunks_done(store: Store | None, num_chunks: int) -> np.ndarray | None:
         except (FileExistsError, ValueError, OSError) as e:
             error = e
             status[-1] = -1
+        for note in store.notes:
+            warnings.warn(note, UserWarning, stacklevel=3)
     status = broadcast(status)
     if status[-1] == -1:
         raise (
@@ -425,8 +556,8 @@ def _write(plan: _Plan, store: Store | None, index: int, outputs, kept: list, nu
         else:
             try:
                 store.write_chunk(index, ds)
-            except OSError as e:
-                error = disk_error(e, store.partial, num_done, plan.num_chunks)
+            except (OSError, RuntimeError) as e:  # netCDF4: RuntimeError('NetCDF: HDF error')
+                error = write_error(e, store.partial, num_done, plan.num_chunks, ds.nbytes)
     if store is not None and jax.process_count() > 1:
         failed = broadcast(np.asarray([error is not None], np.int32))[0]
         if failed and error is None:
@@ -454,6 +585,16 @@ def _gather(plan: _Plan, store: Store | None, kept: list) -> SweepResult:
         return SweepResult(ds)
     try:
         store.finish(plan.n, plan.num_chunks, plan.attrs)
-    except OSError as e:
-        raise disk_error(e, store.partial, plan.num_chunks, plan.num_chunks) from e
+    except (OSError, RuntimeError) as e:  # netCDF4: RuntimeError('NetCDF: HDF error')
+        raise write_error(
+            e, store.partial, plan.num_chunks, plan.num_chunks, _size(store, plan)
+        ) from e
     return SweepResult.open(store.out)
+
+
+def _size(store: Store, plan: _Plan) -> int:
+    """About the bytes of the whole result file (to tell a full disk from other causes)."""
+    try:
+        return int(store.read_chunk(0).nbytes) * plan.num_chunks
+    except Exception:
+        return 0

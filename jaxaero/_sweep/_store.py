@@ -6,6 +6,13 @@ and a ``manifest.json`` of the settings; when every chunk is done they are gathe
 ``OUT`` (again written under a temporary name and renamed) and the folder is removed. A
 disk that fills up therefore never leaves a corrupted file: the chunks finished before it
 stay readable and ``resume=True`` carries on from them, once the settings match.
+
+The manifest holds the settings and a fingerprint of every input that determines a
+sample (``fingerprint``: model, wind, initial state, controls, solver options, outcomes,
+times); each chunk file holds the run's fingerprint and its sample range, checked on
+resume (a chunk that is unreadable, truncated, from another run or of another range is
+flown again). ``OUT.lock`` (the writer's pid, created atomically) keeps a second sweep
+from writing the same ``OUT`` at the same time.
 """
 
 import contextlib
@@ -27,11 +34,15 @@ import jax
 import numpy as np
 
 from ..sampling._units import UNKNOWN, ratio
+from ._fingerprint import fingerprint
 from ._flight import Flight
+from ._lock import Lock
 from ._outcomes import component_info
 from ._result_codes import codes_json
 
 _MANIFEST = "manifest.json"
+_MIN_FREE = 16 * 2**20
+"""Free bytes beyond a failed write's size below which the disk counts as full."""
 CACHE_BYTES = 256 * 2**20
 """Chunk results kept in memory for the final gather, which need not read them back."""
 
@@ -83,6 +94,8 @@ def manifest(
         # part of the settings, so that a resumed sweep does not mix differently described
         # chunks.
         "variables": variable_attrs(flight, outcomes),
+        # Everything that determines a sample, hashed (values of every array included).
+        "fingerprint": fingerprint(flight),
     }
 
 
@@ -115,9 +128,13 @@ def variable_attrs(flight: Flight, outcomes: Sequence[str]) -> dict[str, dict]:
     return attrs
 
 
+def run_fingerprint(manifest: dict) -> str:
+    """One hash of a whole manifest: the ``fingerprint`` attribute of the run's files."""
+    return hashlib.sha256(json.dumps(manifest, sort_keys=True).encode()).hexdigest()
+
+
 def file_attrs(manifest: dict) -> dict:
     """The global attributes of a result (and chunk) file."""
-    fingerprint = hashlib.sha256(json.dumps(manifest, sort_keys=True).encode()).hexdigest()
     seed = manifest["seed"]
     return {
         "title": "jaxaero Monte Carlo sweep",
@@ -131,7 +148,7 @@ def file_attrs(manifest: dict) -> dict:
         "config": json.dumps(manifest["config"]),
         "wind": json.dumps(manifest["wind"]),
         "manifest": json.dumps(manifest, sort_keys=True),
-        "fingerprint": fingerprint,
+        "fingerprint": run_fingerprint(manifest),
         "created": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
     }
 
@@ -341,18 +358,115 @@ def _attr(x):
     return x
 
 
-def disk_error(exc: OSError, partial: Path, done: int, total: int) -> RuntimeError:
-    """The error of a failed write, saying what is kept and how to finish."""
-    reason = "the disk is full" if exc.errno in (errno.ENOSPC, errno.EDQUOT) else str(exc)
+def check_out(out: Path, name: str = "sweep(out=...)") -> None:
+    """Raise ``ValueError`` (one line, naming ``name``) for a result path no sweep can write.
+
+    Refused before anything is flown: a folder, a name not ending in ``.nc``, a folder
+    that does not exist or cannot be written, and a ``OUT.partial`` that is not a folder.
+    """
+    out = Path(out)
+    if out.is_dir():
+        raise ValueError(
+            f"{name}: {out} is a folder; give the path of the result file, ending in .nc "
+            f"(e.g. {out / 'sweep.nc'})."
+        )
+    if out.suffix.lower() != ".nc":
+        raise ValueError(
+            f"{name}: the result file is NetCDF and its name must end in .nc; got {out}."
+        )
+    parent = out.parent
+    if not parent.is_dir():
+        raise ValueError(
+            f"{name}: the folder {parent} does not exist (or is not a folder); create it "
+            "first, or choose another path."
+        )
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise ValueError(
+            f"{name}: cannot write in {parent} (permission denied); choose another path."
+        )
+    partial = out.with_name(out.name + ".partial")
+    if partial.exists() and not partial.is_dir():
+        raise ValueError(
+            f"{name}: {partial} (where a sweep keeps its finished chunks) exists and is not a "
+            "folder; move it away, or choose another path."
+        )
+
+
+def _free_bytes(path: Path) -> int | None:
+    """Free bytes on the file system of ``path`` (or of its nearest existing folder)."""
+    for p in (path, *path.parents):
+        if p.exists():
+            try:
+                return shutil.disk_usage(p).free
+            except OSError:
+                return None
+    return None
+
+
+def _file_size_limit() -> int | None:
+    """This process's file-size limit in bytes (``ulimit -f``), ``None`` if unlimited."""
+    try:
+        import resource
+    except ImportError:  # not on Windows
+        return None
+    soft, _ = resource.getrlimit(resource.RLIMIT_FSIZE)
+    return None if soft == resource.RLIM_INFINITY else int(soft)
+
+
+def _size(nbytes: float) -> str:
+    for unit, scale in (("GB", 1e9), ("MB", 1e6), ("kB", 1e3)):
+        if nbytes >= scale:
+            return f"{nbytes / scale:.1f} {unit}"
+    return f"{int(nbytes)} bytes"
+
+
+def write_error(exc: Exception, partial: Path, done: int, total: int, nbytes: int = 0):
+    """The error of a failed write (of about ``nbytes``), naming its cause and what is kept.
+
+    netCDF4 reports a full disk or a file-size limit as ``RuntimeError('NetCDF: HDF
+    error')``, without an errno, so the cause is looked up: the chunk folder gone (removed
+    while the sweep ran), the free space (``shutil.disk_usage``) against the size of the
+    write, this process's file-size limit (``ulimit -f``) against it; else the error's own
+    text (and that the disk is not full).
+    """
+    code = getattr(exc, "errno", None)
+    text = " ".join(str(exc).split()) or type(exc).__name__
+    kept = f"{done} of {total} chunks are finished and kept, readable, in {partial}"
+    resume = "rerun with resume=True (--resume) to finish the sweep"
+    if not partial.is_dir():
+        return RuntimeError(
+            f"sweep: could not write results: the chunk folder {partial} was removed while the "
+            f"sweep ran (by another program, or by hand), and the chunks it held with it "
+            f"({text}); rerun to fly them again."
+        )
+    free, limit = _free_bytes(partial), _file_size_limit()
+    if code in (errno.ENOSPC, errno.EDQUOT) or (free is not None and free < nbytes + _MIN_FREE):
+        where = f"{_size(free)} free" if free is not None else "no space left"
+        return RuntimeError(
+            f"sweep: could not write results: the disk is full ({where} on the file system of "
+            f"{partial}; {text}). {kept}; free space and {resume}."
+        )
+    if code == errno.EFBIG or (
+        code is None and limit is not None and limit < 2 * nbytes + _MIN_FREE
+    ):
+        return RuntimeError(
+            f"sweep: could not write results: a file reached this process's file-size limit "
+            f"(ulimit -f: {_size(limit or 0)}; {text}). {kept}; raise the limit (ulimit -f "
+            f"unlimited) and {resume}."
+        )
+    space = f", {_size(free)} free on the disk" if free is not None else ""
     return RuntimeError(
-        f"sweep: could not write results ({reason}). {done} of {total} chunks are finished and "
-        f"kept, readable, in {partial}; free space and rerun with resume=True (--resume) to "
-        "finish the sweep."
+        f"sweep: could not write results ({text}; not a full disk{space}). {kept}; fix the "
+        f"cause and {resume}."
     )
 
 
+# --------------------------------------------------------------------------------------
+# The store
+
+
 class Store:
-    """The result file ``out`` and its ``out.partial`` chunk folder."""
+    """The result file ``out``, its ``out.partial`` chunk folder and its ``out.lock``."""
 
     def __init__(
         self,
@@ -369,11 +483,38 @@ class Store:
         self.overwrite = overwrite
         self.resume = resume
         self.cache_bytes = cache_bytes
+        self.lock = Lock(out.with_name(out.name + ".lock"))
+        self.notes: list[str] = []
+        """What ``prepare`` found worth saying (chunks flown again, a stale lock taken over)."""
         self._cache: dict = {}
         self._cached_bytes = 0
 
     def prepare(self, num_chunks: int) -> tuple[str, np.ndarray]:
-        """Returns ``("complete" | "run", done mask)``; raises on refusal."""
+        """Returns ``("complete" | "run", done mask)``; raises on refusal.
+
+        Takes ``out.lock`` first (held until ``release``; already released when the
+        result is complete or the sweep is refused). On resume, each chunk file is
+        checked (readable, this run's fingerprint, its own sample range); one that is not
+        is removed, to be flown again, with a note in ``notes``.
+        """
+        check_out(self.out)
+        self.lock.acquire()
+        try:
+            state, done = self._prepare(num_chunks)
+        except BaseException:
+            self.release()
+            raise
+        finally:
+            self.notes.extend(self.lock.notes)
+        if state == "complete":
+            self.release()
+        return state, done
+
+    def release(self):
+        """Release ``out.lock`` (when this store holds it)."""
+        self.lock.release()
+
+    def _prepare(self, num_chunks: int) -> tuple[str, np.ndarray]:
         done = np.zeros(num_chunks, bool)
         if self.overwrite:
             # The old result stays until the new one replaces it (atomically) at the end.
@@ -395,21 +536,68 @@ class Store:
         if self.partial.exists():
             self._check_manifest()
             for i in range(num_chunks):
-                done[i] = _chunk_file(self.partial, i).exists()
+                done[i] = self._check_chunk(i)
         else:
-            self.out.parent.mkdir(parents=True, exist_ok=True)
             self.partial.mkdir()
             with _replacing(self.partial / _MANIFEST) as tmp:
                 Path(tmp).write_text(json.dumps(self.manifest, indent=1, sort_keys=True))
         return "run", done
 
+    def _range(self, index: int) -> tuple[int, int]:
+        """The first sample and the number of samples of chunk ``index``."""
+        start = index * int(self.manifest["chunk_size"])
+        return start, min(int(self.manifest["chunk_size"]), int(self.manifest["n"]) - start)
+
+    def _check_chunk(self, index: int) -> bool:
+        """Whether chunk file ``index`` exists and is this run's; a bad one is removed."""
+        import xarray as xr
+
+        path = _chunk_file(self.partial, index)
+        if not path.exists():
+            return False
+        start, count = self._range(index)
+        problem = None
+        try:
+            ds = xr.load_dataset(path, engine="netcdf4")
+        except Exception as e:  # truncated, not NetCDF, unreadable
+            problem = f"is unreadable ({' '.join(str(e).split()) or type(e).__name__})"
+        else:
+            samples = ds["sample"].values if "sample" in ds.coords else np.zeros(0)
+            if ds.attrs.get("fingerprint") != run_fingerprint(self.manifest):
+                problem = "is from another run (its fingerprint differs)"
+            elif not np.array_equal(samples, np.arange(start, start + count)) or (
+                int(ds.attrs.get("sample_start", -1)),
+                int(ds.attrs.get("sample_count", -1)),
+            ) != (start, count):
+                held = f"{samples[0]}–{samples[-1]}" if samples.size else "none"
+                problem = f"holds samples {held}, not {start}–{start + count - 1}"
+        if problem is None:
+            self._keep(index, ds)
+            return True
+        with contextlib.suppress(FileNotFoundError):
+            os.remove(path)
+        self.notes.append(
+            f"sweep: chunk file {path} {problem}; flying its {count} samples "
+            f"({start}–{start + count - 1}) again."
+        )
+        return False
+
     def _mismatch(self, found: dict, where: Path):
-        keys = [k for k in self.manifest if k != "created" and found.get(k) != self.manifest[k]]
+        keys = [
+            k
+            for k in self.manifest
+            if k not in ("created", "fingerprint") and found.get(k) != self.manifest[k]
+        ]
+        mine, theirs = self.manifest.get("fingerprint", {}), found.get("fingerprint")
+        if not isinstance(theirs, Mapping):
+            keys.append("fingerprint (made by an older jaxaero)")
+        else:
+            keys += [part for part in mine if theirs.get(part) != mine[part]]
         if keys:
             raise ValueError(
                 f"sweep: cannot resume from {where}: it was made with different settings "
-                f"({', '.join(keys)}). Rerun with the same configuration, or pass overwrite=True "
-                "(--overwrite) to start again."
+                f"({', '.join(keys)}). Rerun with the same set-up, or pass overwrite=True "
+                "(--overwrite) to start again, or choose another out= (--out)."
             )
 
     def _check_manifest(self):
@@ -417,25 +605,41 @@ class Store:
         try:
             found = json.loads(path.read_text())
         except (OSError, ValueError) as e:
-            raise ValueError(f"sweep: cannot resume: {path} is unreadable ({e}).") from None
+            raise ValueError(
+                f"sweep: cannot resume: {path} is unreadable ({e}); pass overwrite=True "
+                "(--overwrite) to start again."
+            ) from None
         self._mismatch(found, self.partial)
 
     def _check_complete_file(self):
         import xarray as xr
 
-        with xr.open_dataset(self.out) as ds:
-            found = json.loads(ds.attrs.get("manifest", "{}"))
+        try:
+            with xr.open_dataset(self.out) as ds:
+                found = json.loads(ds.attrs.get("manifest", "{}"))
+        except Exception as e:
+            text = " ".join(str(e).split()) or type(e).__name__
+            raise ValueError(
+                f"sweep: cannot resume: {self.out} is not a readable sweep result ({text}); "
+                "pass overwrite=True (--overwrite) to replace it, or choose another out= (--out)."
+            ) from None
         self._mismatch(found, self.out)
 
+    def _keep(self, index: int, ds):
+        """Keep chunk ``index``'s dataset, up to ``cache_bytes``, for the final gather."""
+        if index not in self._cache and self._cached_bytes + ds.nbytes <= self.cache_bytes:
+            self._cache[index] = ds
+            self._cached_bytes += ds.nbytes
+
     def write_chunk(self, index: int, ds):
-        """Write chunk ``index`` into the chunk folder."""
+        """Write chunk ``index`` into the chunk folder, marked with its sample range."""
+        start, count = self._range(index)
+        ds = ds.assign_attrs(sample_start=start, sample_count=count, chunk_index=index)
         with _replacing(_chunk_file(self.partial, index)) as tmp:
             ds.to_netcdf(tmp, engine="netcdf4")
         # Keep what this run wrote, up to cache_bytes, for the final gather (which would
         # otherwise read every chunk file back); chunks from an earlier run come from disk.
-        if self._cached_bytes + ds.nbytes <= self.cache_bytes:
-            self._cache[index] = ds
-            self._cached_bytes += ds.nbytes
+        self._keep(index, ds)
 
     def read_chunk(self, index: int):
         import xarray as xr
