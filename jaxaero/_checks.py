@@ -20,7 +20,8 @@ def check_positive(name: str, value, owner: str, unit: str = "") -> None:
         return
     if v.dtype == object or not np.all(np.isfinite(v)) or not np.all(v > 0):
         unit = f" ({unit})" if unit else ""
-        raise ValueError(f"{owner}: {name}{unit} must be finite and positive; got {value!r}.")
+        shown = v.tolist() if v.dtype != object else value
+        raise ValueError(f"{owner}: {name}{unit} must be finite and positive; got {shown!r}.")
 
 
 def require_positive(value, what: str) -> None:
@@ -48,3 +49,28 @@ def require_type(value, types, what: str, hint: str = "") -> None:
     """Raise ``ValueError`` ("``what``; got <type>``hint``.") unless ``value`` is a ``types``."""
     if not isinstance(value, types):
         raise ValueError(f"{what}; got {type(value).__name__}{hint}.")
+
+
+def check_latitude_longitude(latitude, longitude, owner: str, prefix: str = "") -> None:
+    """A one-line ``ValueError`` for a concrete latitude outside ±π/2 or longitude outside
+    ±2π (rad; the usual slip is degrees); ``None`` and traced values pass."""
+    for name, value, limit, text in (
+        ("latitude", latitude, np.pi / 2, "±π/2 (±90°)"),
+        ("longitude", longitude, 2 * np.pi, "±2π"),
+    ):
+        v = None if value is None else concrete(value)
+        if v is None or v.dtype == object or v.size == 0:
+            continue
+        if np.all(np.isfinite(v)) and not np.any(np.abs(v) > limit):
+            continue
+        flat = np.ravel(v)
+        first = float(flat[np.argmax(~np.isfinite(flat) | (np.abs(flat) > limit))])
+        if not np.isfinite(first):
+            fix = "give a finite angle"
+        elif abs(first) > 2 * np.pi:
+            fix = f"is it in degrees? pass jnp.deg2rad({first:g})"
+        else:
+            fix = f"that is {np.rad2deg(first):.6g}°"
+        raise ValueError(
+            f"{owner}: {prefix}{name} (rad) must be within {text}; got {first:g}: {fix}."
+        )

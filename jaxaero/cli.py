@@ -268,7 +268,7 @@ def _simulate(args) -> int:
         throw=False,
     )
     if not bool(tr.success):
-        print(f"the flight failed: {result_name(result_code(tr.result))}")
+        print(f"the flight failed: {result_name(result_code(tr))}")
     for name in scen.settings["sweep"]["outcomes"]:
         value = OUTCOMES[name][0](tr)
         print(f"{name}: {jax.numpy.round(value, 3)}")

@@ -212,7 +212,12 @@ def test_drag_body_in_strong_wind_matches_kinematic_formulation(earth):
     v_k0 = jnp.array([40.0, 10.0, -15.0])
     y0 = model.initial_state(position_n=(0.0, 0.0, -600.0), velocity_o=v_k0, wind=wind)
     ts = jnp.linspace(0.0, 20.0, 41)
-    tr = ja.simulate(model, y0, t1=20.0, ts=ts, wind=wind, rtol=1e-11, atol=1e-11, max_steps=100000)
+    # The downburst takes it below sea level after 15 s: no ground here (ground_altitude=None),
+    # this compares the equations, not the flight domain.
+    tr = ja.simulate(
+        model, y0, t1=20.0, ts=ts, wind=wind, rtol=1e-11, atol=1e-11, max_steps=100000,
+        ground_altitude=None,
+    )  # fmt: skip
     pos, vel = kinematic_reference(earth, sphere, wind, y0.position, v_k0, 20.0, ts)
     positions_n = jax.vmap(earth.position_n)(pos)
     assert np.ptp(np.asarray(tr.wind_o), axis=0).max() > 10.0  # the wind does vary

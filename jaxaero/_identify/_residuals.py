@@ -190,6 +190,9 @@ def predict(setup: Setup, model, wind, data: LogData, offsets):
         max_steps=setup.max_steps,
         dt0=setup.dt0,
         stepsize_controller=None if setup.dt0 is None else diffrax.ConstantStepSize(),
+        # A log is replayed as flown: a landing, or a barometric altitude noisy below 0 m,
+        # is data, not a failed flight.
+        ground_altitude=None,
     )
     pred = jnp.stack([column(traj, s) for s in setup.signals], axis=1)
     if setup.offsets_fitted:

@@ -64,7 +64,8 @@ class Flight(eqx.Module):
             stepsize_controller=self.stepsize_controller,
         )
         values = tuple(jnp.ravel(jnp.asarray(o.fn(tr), tr.ts.dtype)) for o in self.outcome_fns)
-        aux = {"result": result_code(tr.result), "num_steps": tr.stats["num_steps"]}
+        # diffrax's code, or the named termination's (ground contact, …): 0 = success.
+        aux = {"result": result_code(tr), "num_steps": tr.stats["num_steps"]}
         if self.save_paths:
             aux["path"] = tr.position_n
         return values, aux

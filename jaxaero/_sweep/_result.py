@@ -17,7 +17,9 @@ class SweepResult:
     """The outcome of a ``sweep``: an ``xarray.Dataset`` plus statistics.
 
     ``dataset`` has dimension ``sample`` (N) with one variable per wind parameter
-    and per outcome, ``result`` (diffrax result code, 0 = success) and
+    and per outcome, ``result`` (0 = success; diffrax's result code, or a named termination
+    such as ``ground_contact`` (101), ``left_atmosphere`` (102), ``singularity`` (103): its
+    ``codes`` attribute names them all; every nonzero code is a failure) and
     ``success``; optionally ``path_north/east/down`` (``sample``, ``time``) and
     ``sensitivity`` (``sample``, ``outcome``, ``parameter``) with
     ``parameter_scale``. Every variable has ``long_name`` and (a numeric one)
@@ -59,7 +61,8 @@ class SweepResult:
         return m[self.success] if successful else m
 
     def failures(self) -> dict[str, int]:
-        """Number of failed samples per diffrax result name."""
+        """Number of failed samples per result name (diffrax's, or a named termination such
+        as ``"ground_contact"``)."""
         codes, counts = np.unique(np.asarray(self.dataset["result"].values), return_counts=True)
         return {result_name(c): int(k) for c, k in zip(codes, counts, strict=True) if c != 0}
 

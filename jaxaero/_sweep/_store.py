@@ -233,7 +233,10 @@ def chunk_dataset(
         "sample",
         code,
         {
-            "long_name": "diffrax result code of the flight (0 = successful)",
+            "long_name": (
+                "result code of the flight (0 = successful; diffrax's codes, or a named "
+                "termination from 101 on: see the codes attribute)"
+            ),
             "units": "1",
             "flag_values": np.asarray([int(c) for c in codes], np.int32),
             "flag_meanings": " ".join(codes.values()),

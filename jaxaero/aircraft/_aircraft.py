@@ -19,7 +19,9 @@ class Aircraft(eqx.Module):
 
     Every physical number is a pytree leaf, so an aircraft can be vmapped
     over (a batch of aircraft) and differentiated (``jax.grad`` with respect
-    to its coefficients).
+    to its coefficients). The numbers are checked here and again at the start of each
+    flight (``check``, called by ``jaxaero.simulate``), so that a value set with
+    ``eqx.tree_at`` or mapped with ``vmap`` is checked too.
 
     **Arguments:**
 
@@ -28,7 +30,8 @@ class Aircraft(eqx.Module):
     - ``aero``: an aerodynamic model (``LinearAero``, ``DragOnly``, …).
     - ``propulsion``: a propulsion model, or ``None`` for a glider.
     - ``inertia``: 3×3 inertia tensor about the centre of gravity in body
-      axes, kg m² (6-DoF models only; symmetric positive definite).
+      axes, kg m², shape (3, 3) (6-DoF models only; finite, symmetric positive definite;
+      principal moments alone: ``jnp.diag(moments)``).
     - ``span``, ``chord``: reference span ``b`` and mean aerodynamic chord
       ``c̄``, m (used to non-dimensionalise rates in 6-DoF models).
     - ``cg``: position of the centre of gravity relative to the aerodynamic
@@ -51,11 +54,6 @@ class Aircraft(eqx.Module):
     cg: Array = eqx.field(converter=jnp.asarray, default=(0.0, 0.0, 0.0))
 
     def __check_init__(self):
-        check_positive("mass", self.mass, "Aircraft", "kg")
-        check_positive("reference_area", self.reference_area, "Aircraft", "m²")
-        for name in ("span", "chord"):
-            if getattr(self, name) is not None:
-                check_positive(name, getattr(self, name), "Aircraft", "m")
         if not isinstance(self.aero, AbstractAero):
             raise ValueError(
                 "Aircraft(aero=...) must be an aerodynamic model such as "
@@ -71,17 +69,85 @@ class Aircraft(eqx.Module):
             raise ValueError(
                 f"Aircraft: cg must be a body-axis 3-vector (m); got {jnp.shape(self.cg)}."
             )
-        if self.inertia is not None:
-            inertia = concrete(self.inertia)
-            if inertia is not None and inertia.ndim == 2:
-                if inertia.shape != (3, 3):
-                    raise ValueError(f"Aircraft: inertia must be 3×3 (kg m²); got {inertia.shape}.")
-                if not np.allclose(inertia, inertia.T, rtol=1e-10, atol=0.0):
-                    raise ValueError("Aircraft: inertia must be symmetric (I_xz = I_zx, …).")
-                if np.any(np.linalg.eigvalsh(inertia) <= 0):
-                    raise ValueError(
-                        "Aircraft: inertia must be positive definite (all principal moments > 0)."
-                    )
+        if self.inertia is not None and jnp.shape(self.inertia)[-2:] != (3, 3):
+            raise ValueError(
+                "Aircraft: inertia must be a 3×3 tensor (kg m², shape (3, 3)); got shape "
+                f"{jnp.shape(self.inertia)}: for principal moments pass jnp.diag(moments)."
+            )
+        self._check_values()
+
+    def _check_values(self) -> None:
+        """Trace-time checks of the physical numbers that are concrete (one-line ValueError)."""
+        check_positive("mass", self.mass, "Aircraft", "kg")
+        check_positive("reference_area", self.reference_area, "Aircraft", "m²")
+        for name in ("span", "chord"):
+            if getattr(self, name) is not None:
+                check_positive(name, getattr(self, name), "Aircraft", "m")
+        inertia = None if self.inertia is None else concrete(self.inertia)
+        if inertia is not None and inertia.ndim == 2:
+            if not np.all(np.isfinite(inertia)):
+                raise ValueError(
+                    "Aircraft: inertia (kg m²) holds NaN or inf; give a finite symmetric 3×3 "
+                    "tensor."
+                )
+            if not np.allclose(inertia, inertia.T, rtol=1e-10, atol=0.0):
+                raise ValueError("Aircraft: inertia must be symmetric (I_xz = I_zx, …).")
+            if np.any(np.linalg.eigvalsh(inertia) <= 0):
+                raise ValueError(
+                    "Aircraft: inertia must be positive definite (all principal moments > 0)."
+                )
+
+    def check(self) -> "Aircraft":
+        """The aircraft, its physical numbers checked at the start of a flight.
+
+        Concrete values are checked now (a one-line ``ValueError``, as in ``__init__``:
+        this catches a value set with ``eqx.tree_at``, which skips ``__init__``); traced
+        ones (under ``jit`` or ``vmap``) are returned through ``eqx.error_if``, which
+        raises at run time, for the whole batch under ``vmap``: mass, reference area,
+        span and chord finite and positive, the inertia finite, symmetric and positive
+        definite. ``jaxaero.simulate`` calls this.
+        """
+        self._check_values()
+
+        def traced(x):
+            return x is not None and concrete(x) is None
+
+        def positive(x, name, unit):
+            return eqx.error_if(
+                x,
+                ~jnp.all(jnp.isfinite(x) & (x > 0)),
+                f"Aircraft: {name} ({unit}) must be finite and positive (a value set with "
+                "eqx.tree_at or mapped with vmap is not checked by Aircraft(...)).",
+            )
+
+        names = [
+            (n, u)
+            for n, u in (("mass", "kg"), ("reference_area", "m²"), ("span", "m"), ("chord", "m"))
+            if traced(getattr(self, n))
+        ]
+        values = [positive(getattr(self, n), n, u) for n, u in names]
+        if traced(self.inertia) and jnp.ndim(self.inertia) == 2:
+            i = self.inertia
+            scale = jnp.max(jnp.abs(i))
+            minors = (i[0, 0], i[0, 0] * i[1, 1] - i[0, 1] * i[1, 0], jnp.linalg.det(i))
+            bad = (
+                ~jnp.all(jnp.isfinite(i))
+                | jnp.any(jnp.abs(i - i.T) > 1e-10 * scale)
+                | ~jnp.all(jnp.stack(minors) > 0)
+            )
+            names.append(("inertia", ""))
+            values.append(
+                eqx.error_if(
+                    i,
+                    bad,
+                    "Aircraft: inertia (kg m²) must be finite, symmetric and positive definite "
+                    "(a value set with eqx.tree_at or mapped with vmap is not checked by "
+                    "Aircraft(...)).",
+                )
+            )
+        if not names:
+            return self
+        return eqx.tree_at(lambda a: tuple(getattr(a, n) for n, _ in names), self, tuple(values))
 
     def thrust(self, throttle, airspeed, density, **kwargs) -> Array:
         """Thrust along body x, N (zero for a glider); keywords as ``AbstractPropulsion.thrust``."""

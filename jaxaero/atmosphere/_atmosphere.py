@@ -8,7 +8,7 @@ the same air everywhere, ``StevensLewisAtmosphere`` the F-16 book's simple model
 """
 
 import abc
-from typing import NamedTuple
+from typing import ClassVar, NamedTuple
 
 import equinox as eqx
 import jax.numpy as jnp
@@ -108,7 +108,14 @@ class AbstractAtmosphere(eqx.Module):
                 return ja.AtmosphereState(t, p, p / (R_AIR * t), jnp.sqrt(GAMMA * R_AIR * t))
 
         model = ja.PointMassQuaternion(ja.aircraft.aerobatic(), atmosphere=Isothermal())
+
+    ``altitude_range``: the geometric altitudes (m, ``(lowest, highest)``, Python floats)
+    between which the atmosphere is defined; ``jaxaero.simulate`` refuses a start outside
+    them and ends a flight that leaves them (termination ``"left_atmosphere"``). Default
+    ``(-inf, inf)`` (defined everywhere); override it as a class variable.
     """
+
+    altitude_range: ClassVar[tuple[float, float]] = (-np.inf, np.inf)
 
     @abc.abstractmethod
     def __call__(self, altitude: Scalar) -> AtmosphereState:
@@ -128,8 +135,10 @@ class US76(AbstractAtmosphere):
 
     Called with a geometric altitude above mean sea level (m; on the round
     Earth the geodetic height is used); returns an ``AtmosphereState``.
-    Valid from about −5 km to 86 km geometric: below sea level the first
-    layer's lapse rate is extrapolated, above 86 km the top layer's. The
+    Defined from −5 km (the standard's tables start there; below sea level the first
+    layer's lapse rate is extrapolated) to 86 km geometric (``altitude_range``; above it
+    the top layer's lapse rate would take the temperature below zero, and ``simulate``
+    ends a flight that leaves the range with termination ``"left_atmosphere"``). The
     model is smooth within each layer (so ``jax.grad`` works; the lapse rate
     has kinks at layer boundaries, as in the standard itself).
 
@@ -159,6 +168,7 @@ class US76(AbstractAtmosphere):
     """
 
     temperature_offset: Scalar = eqx.field(converter=jnp.asarray, default=0.0)
+    altitude_range: ClassVar[tuple[float, float]] = (-5000.0, 86000.0)
 
     def __check_init__(self):
         offset = concrete(self.temperature_offset)
@@ -212,6 +222,8 @@ class ConstantAtmosphere(AbstractAtmosphere):
 
     - ``temperature``: $T_c$, K, finite and positive, default 288.15.
     - ``pressure``: $p_c$, Pa, finite and positive, default 101 325.
+
+    Defined at every altitude (``altitude_range`` is ``(-inf, inf)``).
     """
 
     temperature: Scalar = eqx.field(converter=jnp.asarray, default=T_SEA_LEVEL)
@@ -244,8 +256,11 @@ class StevensLewisAtmosphere(AbstractAtmosphere):
     ``ρ = 2.377e-3 tfac^4.14 slug/ft³`` (the formula also above 35 000 ft, as in the
     book); speed of sound ``sqrt(1.4 · 1716.3 T) ft/s``; pressure ``ρ R T`` with
     ``R = 287.05287 J/(kg K)``. Use it to reproduce the book's numbers (the F-16
-    check case); ``US76`` is the standard.
+    check case); ``US76`` is the standard. Defined up to 43 km (``altitude_range``;
+    ``tfac`` reaches 0 at 43.36 km, where the density vanishes).
     """
+
+    altitude_range: ClassVar[tuple[float, float]] = (-np.inf, 43000.0)
 
     def __call__(self, altitude: Scalar) -> AtmosphereState:
         h_ft = jnp.asarray(altitude) / _FT

@@ -24,6 +24,7 @@ import abc
 import equinox as eqx
 import jax.numpy as jnp
 
+from .._checks import check_latitude_longitude
 from .._custom_types import Array, Mat3, Scalar, Vec3
 from .._deprecation import deprecated
 
@@ -125,6 +126,9 @@ class FlatEarth(AbstractEarth):
     def __check_init__(self):
         if isinstance(self.gravity, int | float) and self.gravity <= 0:
             raise ValueError(f"FlatEarth(gravity=...) must be positive (m/s²); got {self.gravity}.")
+        check_latitude_longitude(
+            self.origin_latitude, self.origin_longitude, "FlatEarth", "origin_"
+        )
 
     @property
     def is_flat(self) -> bool:
@@ -203,6 +207,7 @@ class WGS84(AbstractEarth):
     j2: float = WGS84_J2
 
     def __check_init__(self):
+        check_latitude_longitude(self.origin_latitude, self.origin_longitude, "WGS84", "origin_")
         for name in ("semi_major_axis", "gm"):
             value = getattr(self, name)
             if isinstance(value, int | float) and value <= 0:

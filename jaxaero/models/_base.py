@@ -13,7 +13,7 @@ import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
 
-from .._checks import concrete, require_type
+from .._checks import check_latitude_longitude, concrete, require_type
 from .._custom_types import Array, Mat3, Scalar, Vec3
 from .._deprecation import deprecated, warn
 from .._frames import (
@@ -207,8 +207,9 @@ class AbstractModel(eqx.Module):
         about the local vertical); one entry per equation."""
 
     def event(self):
-        """``cond(t, state) -> float`` whose sign change stops the integration at a
-        singularity (``diffrax.RESULTS.event_occurred``), or ``None``."""
+        """``cond(t, state) -> float``, positive in the model's valid domain, whose fall
+        through zero stops the integration at a singularity (``diffrax.RESULTS
+        .event_occurred``, ``Trajectory.termination_name == "singularity"``), or ``None``."""
         return None
 
     def initial_state(
@@ -240,17 +241,20 @@ class AbstractModel(eqx.Module):
         ``initial_keywords``):
 
         - position: ``position_n`` (navigation frame, m), or ``altitude`` (m) with
-          optional ``latitude``, ``longitude`` (rad; default: the navigation origin's);
+          optional ``latitude``, ``longitude`` (rad, within ±π/2 and ±2π; default: the
+          navigation origin's);
         - velocity: ``airspeed`` ``V_A`` (m/s) with the aerodynamic ``course``,
           ``inclination``, ``bank`` (rad, default 0), or a kinematic ``velocity_o``
           (local NED, m/s; the air-relative velocity follows with ``wind`` at ``t0``);
         - 6-DoF attitude: ``alpha``, ``beta`` (rad, default 0) relative to the
           aerodynamic trajectory; or the body's ``euler = (yaw, pitch, roll)`` (rad), from
           which (with ``airspeed`` and ``alpha``, ``beta``, or with ``velocity_o``) the
-          aerodynamic angles follow;
+          aerodynamic angles follow (an ``alpha`` or ``beta`` beyond ±90° warns: the usual
+          slip is degrees);
         - ``body_rates`` (rad/s, body axes, default 0) relative to ``rates``: ``"earth"``
           (default, ``ω^EB_B``), ``"ned"`` (``ω^OB_B``) or ``"inertial"`` (``ω^IB_B``);
-        - ``throttle`` (0 … 1; an engine with a state starts in equilibrium at it);
+        - ``throttle`` (0 … 1; an engine with a state starts in equilibrium at it; a value
+          beyond is saturated, with a warning);
         - ``roll_rate`` (``PointMassSubstitute``: the initial roll rate, rad/s);
         - ``wind`` (a field, default calm) and ``t0`` (s), for the air-relative velocity.
 
@@ -282,6 +286,7 @@ class AbstractModel(eqx.Module):
             )
         condition = initial_condition(self, given)
         _warn_below_ground(self, condition.position)
+        _warn_out_of_range(given)
         return self.state_from(condition)
 
 
@@ -419,6 +424,25 @@ def _vector(value, name: str, unit: str, dtype) -> Array:
     return value
 
 
+def _warn_out_of_range(given: dict) -> None:
+    """Warn about a concrete ``alpha``/``beta`` beyond ±90° (radians are expected; the usual
+    slip is degrees) and a ``throttle`` outside [0, 1] (the models saturate it)."""
+    for name in ("alpha", "beta"):
+        value = None if given[name] is None else concrete(given[name])
+        if value is not None and value.dtype != object and np.any(np.abs(value) > np.pi / 2):
+            v = float(np.ravel(value)[np.argmax(np.abs(np.ravel(value)))])
+            warn(
+                f"initial_state: {name} = {v:g} rad ({np.rad2deg(v):.4g}°) is beyond ±90°; "
+                f"angles are in radians: for degrees pass jnp.deg2rad({v:g})."
+            )
+    value = None if given["throttle"] is None else concrete(given["throttle"])
+    if value is not None and value.dtype != object and np.any((value < 0) | (value > 1)):
+        warn(
+            f"initial_state: throttle = {np.ravel(value)[0]:g} is outside [0, 1]; the engine "
+            "starts at the saturated value, as the inputs are saturated in flight."
+        )
+
+
 def _warn_below_ground(model: AbstractModel, position) -> None:
     """Warn (once per call) about a start below sea level: the models know no terrain, and a
     positive ``down`` is the usual slip (``position_n`` is north, east, *down*)."""
@@ -450,6 +474,7 @@ def initial_condition(model: AbstractModel, given: dict) -> InitialCondition:
     elif altitude is not None:
         lat0 = getattr(earth, "origin_latitude", 0.0)
         lon0 = getattr(earth, "origin_longitude", 0.0)
+        check_latitude_longitude(latitude, longitude, "initial_state")
         position = earth.position_from_geodetic(
             jnp.asarray(lat0 if latitude is None else latitude, dtype=float),
             jnp.asarray(lon0 if longitude is None else longitude, dtype=float),
@@ -620,10 +645,10 @@ def evaluate_controls(controls, t, state, expected: type, signature: str):
 
 
 def check_unit_quaternion(q: Array, name: str) -> Array:
-    """``q`` with a runtime error (``eqx.error_if``) unless ``|q| = 1`` to 1e-5."""
+    """``q`` with a runtime error (``eqx.error_if``) unless ``|q| = 1`` to 1e-5 (NaN fails)."""
     return eqx.error_if(
         q,
-        jnp.abs(jnp.linalg.norm(q) - 1.0) > 1e-5,
+        ~(jnp.abs(jnp.linalg.norm(q) - 1.0) <= 1e-5),
         f"initial state: {name} must be a unit quaternion (|q| = 1); normalise it or build the "
         "state with model.initial_state(...).",
     )

@@ -43,7 +43,8 @@ class PointMassInputs(eqx.Module):
     - ``alpha``, ``beta``: angle of attack and sideslip, rad;
     - ``roll_rate``: ``p_cmd = ω^OĀ_Ā,x``, the roll rate about the air-relative
       velocity, rad/s (P 39);
-    - ``throttle``: 0 … 1.
+    - ``throttle``: 0 … 1; a command beyond is saturated in flight (``Outputs.inputs``
+      and ``Outputs.throttle`` show it as applied), as in the 6-DoF models.
     """
 
     alpha: Array = eqx.field(converter=jnp.asarray, default=0.0)
@@ -90,9 +91,11 @@ def _point_mass_force(aircraft: Aircraft, inputs: PointMassInputs):
 
 
 def _inputs(controls, t, state) -> PointMassInputs:
-    return evaluate_controls(
+    """The commanded inputs, throttle saturated to [0, 1] (as the 6-DoF models do)."""
+    inputs = evaluate_controls(
         controls, t, state, PointMassInputs, "alpha=..., beta=..., roll_rate=..., throttle=..."
     )
+    return eqx.tree_at(lambda i: i.throttle, inputs, jnp.clip(inputs.throttle, 0.0, 1.0))
 
 
 class _PointMassCommon(AbstractModel):

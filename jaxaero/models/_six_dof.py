@@ -232,7 +232,8 @@ class _SixDofCommon(AbstractModel):
         return SixDofInputs(*(values[n] for n in self.input_names))
 
     def _throttle0(self, condition: InitialCondition):
-        return 0.0 if condition.throttle is None else condition.throttle
+        # Saturated to [0, 1] as the inputs are in flight (initial_state warns beyond).
+        return 0.0 if condition.throttle is None else jnp.clip(condition.throttle, 0.0, 1.0)
 
     def _engine0(self, throttle):
         if self.aircraft.propulsion is None:
@@ -254,7 +255,8 @@ class SixDofSequential(_SixDofCommon):
     rotation ``½ curl V_W`` (P 24, 25).
 
     Singular at ``V_A = 0`` and ``β = ±90°``: the integration stops with
-    ``diffrax.RESULTS.event_occurred`` (``Trajectory.success`` false) when
+    ``diffrax.RESULTS.event_occurred`` (``Trajectory.success`` false, termination
+    ``"singularity"``) when
     ``|β|`` exceeds ``max_sideslip`` (default 80°) or ``V_A`` falls below
     ``min_airspeed`` (default 1 m/s), instead of producing NaN.
     """

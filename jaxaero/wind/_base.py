@@ -182,7 +182,8 @@ class Function(AbstractWindField):
     ``fn`` must be a JAX-traceable, differentiable function; ``params`` is any
     pytree of arrays (the leaves can be batched, differentiated and stacked).
     ``fn`` itself is static: use the same function object for fields that
-    are stacked together.
+    are stacked together. An integer result is converted to floats (the position's
+    dtype).
 
     Example: a solid-body rotation about the down axis at ``omega`` rad/s::
 
@@ -205,6 +206,9 @@ class Function(AbstractWindField):
 
     def __call__(self, position_n: Vec3, t: Scalar) -> Vec3:
         out = jnp.asarray(self.fn(position_n, t, self.params))
+        if not jnp.issubdtype(out.dtype, jnp.inexact):
+            # Integers (``jnp.array([1, 0, 0])``) have no derivative (float0): as floats.
+            out = out.astype(jnp.result_type(jnp.asarray(position_n).dtype, float))
         if out.shape != (3,):
             raise ValueError(
                 "wind.Function: fn(position_n, t, params) must return shape (3,) (north, east, "
