@@ -133,15 +133,10 @@ def _check_two(runs, out, reference):
 
 
 @pytest.mark.slow
-def test_two_processes_equal_one(tmp_path, reference):
-    """`jax.distributed` on localhost, 2 processes × 2 devices; process 0 writes the file."""
-    out = tmp_path / "two.nc"
-    _check_two(_two_processes(out), out, reference)
-
-
-@pytest.mark.slow
 def test_two_processes_every_time(tmp_path, reference):
-    """Three two-process sweeps in a row (issue 17: 2 of 4 failed on a loaded machine)."""
+    """`jax.distributed` on localhost, 2 processes × 2 devices, process 0 writing the file,
+    three times in a row (issue 17: 2 of 4 failed on a loaded machine); each file equals
+    the one-process sweep."""
     for k in range(3):
         out = tmp_path / f"two_{k}.nc"
         _check_two(_two_processes(out), out, reference)
