@@ -273,3 +273,15 @@ def test_out_of_range_initial_angles_and_throttle_warn():
         for x in (5.0, 1.0)
     )
     np.testing.assert_allclose(d5.airspeed, d1.airspeed)
+
+
+def test_schedule_with_nan_breakpoints_or_values_is_refused():
+    """A NaN breakpoint passed the increasing-times check (every comparison with NaN is
+    False) and a NaN value flew as NaN inputs: both are one line now."""
+    inputs = ja.PointMassInputs(alpha=jnp.zeros(3), throttle=jnp.zeros(3))
+    with pytest.raises(ValueError, match=r"Schedule: times must be finite breakpoints"):
+        ja.controls.Schedule(jnp.array([0.0, jnp.nan, 2.0]), inputs)
+    bad = ja.PointMassInputs(alpha=jnp.array([0.0, jnp.nan, 0.1]), throttle=0.5)
+    with pytest.raises(ValueError, match=r"Schedule: the input values must be finite"):
+        ja.controls.Schedule(jnp.array([0.0, 1.0, 2.0]), bad)
+    ja.controls.Schedule(jnp.array([0.0, 1.0, 2.0]), inputs)  # finite: accepted

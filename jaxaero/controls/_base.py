@@ -78,6 +78,8 @@ class Schedule(AbstractControls):
                 f"Schedule: times must be a 1-D array of breakpoints; got {times.shape}."
             )
         t = concrete(times)
+        if t is not None and not np.all(np.isfinite(t)):
+            raise ValueError(f"Schedule: times must be finite breakpoints (s); got {t.tolist()}.")
         if t is not None and np.any(np.diff(t) <= 0):
             raise ValueError("Schedule: times must be strictly increasing.")
         n = times.shape[0]
@@ -89,6 +91,9 @@ class Schedule(AbstractControls):
                     f"Schedule: each input needs {n} values (one per breakpoint) or a single "
                     f"constant; got shape {leaf.shape}."
                 )
+            v = concrete(leaf)
+            if v is not None and not np.all(np.isfinite(v)):
+                raise ValueError(f"Schedule: the input values must be finite; got {v.tolist()}.")
             return leaf
 
         self.times = times
