@@ -1,13 +1,15 @@
 """Peak memory of each pytest worker, and the suite's duration, with and without the
-release of compiled programs after each test file (``tests/conftest.py``).
+release of compiled programs after a test once a worker holds 1.2 GB (``tests/conftest.py``).
 
     python benchmarks/bench_test_memory.py                     # the whole suite, both ways
     python benchmarks/bench_test_memory.py -- -m "not slow"    # pytest arguments after --
     python benchmarks/bench_test_memory.py --no-baseline -- tests/test_six_dof.py
 
 Polls the resident set size (``VmRSS``) of pytest and its xdist workers every second and
-prints, per run, the wall time, the test summary line and each worker's peak. The
-baseline is the same command with ``JAXAERO_TEST_KEEP_COMPILED=1`` (programs kept).
+prints, per run, the wall time, the test summary line, each worker's peak and the test
+files with the highest peaks (each file's own peak: ``tests/conftest.py`` resets the
+kernel's high-water mark before a file and records it after, ``$JAXAERO_TEST_MEMORY_LOG``).
+The baseline is the same command with ``JAXAERO_TEST_KEEP_COMPILED=1`` (programs kept).
 """
 
 import argparse
@@ -42,8 +44,13 @@ def _rss_gb(pid: int) -> float:
 
 def run(
     pytest_args: list[str], keep: bool, keep_log: str | None = None
-) -> tuple[float, str, dict[int, float]]:
-    env = {**os.environ, "JAXAERO_TEST_KEEP_COMPILED": "1" if keep else "0"}
+) -> tuple[float, str, dict[int, float], list[tuple[float, str]]]:
+    files = tempfile.NamedTemporaryFile("r", suffix=".txt", delete=False)
+    env = {
+        **os.environ,
+        "JAXAERO_TEST_KEEP_COMPILED": "1" if keep else "0",
+        "JAXAERO_TEST_MEMORY_LOG": files.name,
+    }
     start = time.perf_counter()
     with tempfile.TemporaryFile("w+") as log:
         proc = subprocess.Popen(
@@ -61,7 +68,13 @@ def run(
         Path(keep_log).write_text(text)
     lines = text.splitlines() or [f"pytest exited {proc.returncode}"]
     summary = next((ln for ln in reversed(lines) if " in " in ln and "passed" in ln), lines[-1])
-    return time.perf_counter() - start, summary.strip("= "), peaks
+    per_file = []
+    for line in files.read().splitlines():
+        name, peak, _ = line.split()
+        per_file.append((float(peak), name))
+    files.close()
+    os.unlink(files.name)
+    return time.perf_counter() - start, summary.strip("= "), peaks, sorted(per_file, reverse=True)
 
 
 def main():
@@ -70,14 +83,16 @@ def main():
     parser.add_argument("--log", help="write pytest's output of the first run to this file")
     parser.add_argument("pytest_args", nargs="*", help="arguments for pytest (after --)")
     args = parser.parse_args()
-    runs = [("programs released after each file", False)]
+    runs = [("programs released (above 1.2 GB, after a test)", False)]
     if not args.no_baseline:
         runs.append(("baseline: programs kept (JAXAERO_TEST_KEEP_COMPILED=1)", True))
     for k, (label, keep) in enumerate(runs):
-        wall, summary, peaks = run(args.pytest_args, keep, args.log if k == 0 else None)
+        wall, summary, peaks, per_file = run(args.pytest_args, keep, args.log if k == 0 else None)
         workers = sorted((v for v in peaks.values() if v > 0.05), reverse=True)
         print(f"{label}: {wall:.0f} s wall; {summary}")
         print("  peak resident memory per process, GB: " + ", ".join(f"{v:.2f}" for v in workers))
+        print("  highest peaks within one test file, GB: " + ", ".join(
+            f"{name} {peak:.2f}" for peak, name in per_file[:8]))  # fmt: skip
 
 
 if __name__ == "__main__":

@@ -18,38 +18,46 @@ jax.config.update("jax_compilation_cache_dir", _cache)
 jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.5)
 
 
-#: A worker's resident memory (GB) above which compiled programs are released after a file.
-_RELEASE_ABOVE_GB = 1.5
-
-
-def _resident_gb() -> float:
+def _status_gb(field: str) -> float:
     try:
         with open("/proc/self/status") as f:
             for line in f:
-                if line.startswith("VmRSS"):
+                if line.startswith(field):
                     return int(line.split()[1]) / 1e6
     except OSError:  # not Linux: always release
         pass
     return float("inf")
 
 
-@pytest.fixture(scope="module", autouse=True)
-def _release_compiled_programs():
-    """After a test file, once a worker holds more than 1.5 GB: drop JAX's compiled programs
-    and hand the freed memory back.
+def _resident_gb() -> float:
+    return _status_gb("VmRSS")
 
-    A pytest worker runs many files one after another, and every file compiles its own
-    flights; without this a worker's memory grows with every program it has compiled
-    (to about 6 GB over the suite). ``jax.clear_caches`` drops them (a later file that
-    needs one again reads it from the persistent cache above or recompiles it), and
-    glibc's ``malloc_trim`` returns the freed pages to the system, which plain ``free``
-    keeps (measured on one 6-DoF file: 1.0 GB resident -> 0.44 GB with both, 0.78 GB
-    with the trim alone). ``JAXAERO_TEST_KEEP_COMPILED=1`` keeps them (the baseline of
-    ``benchmarks/bench_test_memory.py``).
-    """
-    yield
-    if os.environ.get("JAXAERO_TEST_KEEP_COMPILED") == "1" or _resident_gb() < _RELEASE_ABOVE_GB:
-        return  # below the threshold: keep them for the next files (no recompilation)
+
+def _reset_peak() -> None:
+    """Reset the kernel's peak resident size of this process (``VmHWM``), where allowed."""
+    if os.environ.get("JAXAERO_TEST_MEMORY_LOG"):
+        try:
+            Path("/proc/self/clear_refs").write_text("5")
+        except OSError:
+            pass
+
+
+def _record_peak(name: str) -> None:
+    """Append this file's peak resident size to ``$JAXAERO_TEST_MEMORY_LOG`` (one line per
+    file: name, peak GB, resident GB at its end); read by ``benchmarks/bench_test_memory.py``."""
+    log = os.environ.get("JAXAERO_TEST_MEMORY_LOG")
+    if not log:
+        return
+    peak = _status_gb("VmHWM")
+    with open(log, "a") as f:
+        f.write(f"{name} {peak:.3f} {_status_gb('VmRSS'):.3f}\n")
+
+
+#: A worker's resident memory (GB) above which compiled programs are released after a test.
+_RELEASE_ABOVE_GB = 1.2
+
+
+def _release() -> None:
     jax.clear_caches()
     gc.collect()
     if sys.platform.startswith("linux"):
@@ -57,6 +65,35 @@ def _release_compiled_programs():
             ctypes.CDLL("libc.so.6").malloc_trim(0)
         except (OSError, AttributeError):  # not glibc (e.g. musl): nothing to trim
             pass
+
+
+@pytest.fixture(autouse=True)
+def _release_compiled_programs():
+    """After a test, once a worker holds more than 1.2 GB: drop JAX's compiled programs
+    and hand the freed memory back.
+
+    A pytest worker runs many tests one after another, and they compile their own flights
+    and fits; without this a worker's memory grows with every program it has compiled (to
+    about 6 GB over the suite; released only between files, one heavy file still reached
+    3 GB, and with a 1.8 GB threshold per test four files reached 2.1-2.4 GB: one test can
+    compile 0.6 GB of programs). ``jax.clear_caches`` drops them (a later test that needs
+    one again reads it from the persistent cache above or recompiles it), and glibc's
+    ``malloc_trim`` returns the freed pages to the system, which plain ``free`` keeps
+    (measured on one 6-DoF file: 1.0 GB resident -> 0.44 GB with both, 0.78 GB with the
+    trim alone). ``JAXAERO_TEST_KEEP_COMPILED=1`` keeps them (the baseline of
+    ``benchmarks/bench_test_memory.py``).
+    """
+    yield
+    if os.environ.get("JAXAERO_TEST_KEEP_COMPILED") != "1" and _resident_gb() > _RELEASE_ABOVE_GB:
+        _release()
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _record_file_peak(request):
+    """With ``$JAXAERO_TEST_MEMORY_LOG`` set: each file's own peak memory, logged."""
+    _reset_peak()
+    yield
+    _record_peak(request.module.__name__)
 
 
 SHARED = Path(__file__).resolve().parent.parent.parent / "shared"
