@@ -83,12 +83,12 @@ class Trajectory(eqx.Module):
 def _as_controls(model: AbstractModel, controls):
     if controls is None:
         return ConstantInputs(model.default_inputs())
-    if isinstance(controls, eqx.Module) and not callable(controls):
-        return ConstantInputs(controls)
+    if (isinstance(controls, eqx.Module) and not callable(controls)) or isinstance(controls, dict):
+        return ConstantInputs(controls)  # an inputs object, or a dict (JSBSim's properties)
     if not callable(controls):
         raise ValueError(
             "controls must be a callable (t, state) -> inputs (e.g. a jaxaero.controls.Schedule or "
-            f"a lambda), an inputs object, or None; got {type(controls).__name__}."
+            f"a lambda), an inputs object (or dict), or None; got {type(controls).__name__}."
         )
     return controls
 
@@ -125,7 +125,8 @@ def simulate(
       is mapped over with ``jax.vmap``.
     - ``controls``: ``(t, state) -> inputs`` (a ``jaxaero.controls.AbstractControls``
       such as a ``Schedule`` or an ``Autopilot``, or any callable), constant
-      inputs, or ``None`` (all inputs zero). Use the same callable object across
+      inputs (an inputs object, or for ``jaxaero.jsbsim`` models a dict of properties),
+      or ``None`` (the model's default inputs). Use the same callable object across
       calls to reuse the compiled code. The ``breakpoints`` of an
       ``AbstractControls`` are passed to the default PID controller as step times
       (``step_ts``, not ``jump_ts``), so that steps end on the inputs' kinks; a
@@ -218,6 +219,12 @@ def simulate(
     if max_steps is None or int(max_steps) <= 0:
         raise ValueError(f"simulate: max_steps must be a positive integer; got {max_steps}.")
     dtype = jnp.result_type(*jax.tree.leaves(y0))
+    # Tolerances as arrays, not Python floats: a float is a static argument of the compiled
+    # program, so every new value would compile the flight again. Traced ones are checked
+    # in the program; concrete ones were checked above.
+    tolerances_traced = concrete(rtol) is None or concrete(atol) is None
+    if stepsize_controller is None:
+        rtol, atol = jnp.asarray(rtol, dtype), jnp.asarray(atol, dtype)
     t0 = jnp.asarray(t0, dtype)
     t1 = jnp.asarray(t1, dtype)
     ends_only = ts is None
@@ -258,6 +265,7 @@ def simulate(
         ends_only,
         ground_altitude,
         ground_text,
+        tolerances_traced,
     )
     if throw:
         tr = _raise_on_termination(model, tr, ground_text)
@@ -371,23 +379,34 @@ def _range_text(model) -> str:
     return f"{type(model.atmosphere).__name__}.altitude_range ({lowest:g} to {highest:g} m)"
 
 
+def _start_messages(model, ground_text: str, altitude: str = "") -> dict:
+    """Per termination code, the one-line refusal of a start outside the flight domain
+    (``altitude``: e.g. ``" (altitude -3 m)"`` where it is known)."""
+    return {
+        GROUND_CONTACT: (
+            f"simulate: the start{altitude} is below ground_altitude ({ground_text}); start "
+            "higher, or pass a lower ground_altitude (e.g. an airfield below sea level; "
+            "None: no ground)."
+        ),
+        LEFT_ATMOSPHERE: (
+            f"simulate: the start{altitude} is outside {_range_text(model)}; start inside "
+            "it, or use an atmosphere defined there."
+        ),
+    }
+
+
 def _check_start_domain(model, y0, ground_altitude) -> None:
     """Refuse a concrete start below ``ground_altitude`` or outside the atmosphere."""
     ground, atmosphere = _domain_margins(model, y0, ground_altitude)
     altitude = concrete(model.earth.geodetic(y0.position)[2])
     ground = None if ground is None else concrete(ground)
     atmosphere = None if atmosphere is None else concrete(atmosphere)
-    if ground is not None and not ground > 0:
-        raise ValueError(
-            f"simulate: the start (altitude {float(altitude):g} m) is below ground_altitude "
-            f"({_ground_text(ground_altitude)}); start higher, or pass a lower ground_altitude "
-            "(e.g. an airfield below sea level; None: no ground)."
-        )
-    if atmosphere is not None and not atmosphere > 0:
-        raise ValueError(
-            f"simulate: the start (altitude {float(altitude):g} m) is outside "
-            f"{_range_text(model)}; start inside it, or use an atmosphere defined there."
-        )
+    where = (
+        f" (altitude {float(altitude):g} m)" if altitude is not None and altitude.size == 1 else ""
+    )
+    for code, margin in ((GROUND_CONTACT, ground), (LEFT_ATMOSPHERE, atmosphere)):
+        if margin is not None and not np.all(margin > 0):
+            raise ValueError(_start_messages(model, _ground_text(ground_altitude), where)[code])
 
 
 def _termination_messages(model, ground_text: str) -> dict:
@@ -445,6 +464,7 @@ def _simulate(
     ends_only,
     ground_altitude,
     ground_text,
+    tolerances_traced,
 ):
     t1 = eqx.error_if(t1, ~(t1 > t0), "simulate: t1 must be greater than t0.")
     y0 = jax.tree_util.tree_map_with_path(
@@ -467,9 +487,8 @@ def _simulate(
             jnp.any(ts < t0) | jnp.any(ts > t1),
             "simulate: ts must lie within [t0, t1]; drop the times outside, or widen t0/t1.",
         )
-    if isinstance(rtol, jax.Array) and stepsize_controller is None:
+    if tolerances_traced and stepsize_controller is None:
         rtol = eqx.error_if(rtol, ~(rtol >= 0), "simulate: rtol must be >= 0.")
-    if isinstance(atol, jax.Array) and stepsize_controller is None:
         atol = eqx.error_if(atol, ~(atol > 0), "simulate: atol must be > 0.")
     # At trace time (once per compiled program, not per call): one field, a float 3-vector.
     _check_wind_shape(model, wind, y0, t0)
@@ -487,16 +506,7 @@ def _simulate(
     # The flight domain at the start: refused with throw, else flagged (traced values;
     # concrete ones were refused at trace time).
     ground0, atmosphere0 = _domain_margins(model, y0, ground_altitude)
-    start_messages = {
-        GROUND_CONTACT: (
-            f"simulate: the start is below ground_altitude ({ground_text}); start higher, or "
-            "pass a lower ground_altitude (None: no ground)."
-        ),
-        LEFT_ATMOSPHERE: (
-            f"simulate: the start is outside {_range_text(model)}; start inside it, or "
-            "use an atmosphere defined there."
-        ),
-    }
+    start_messages = _start_messages(model, ground_text)
     start_code = jnp.zeros((), jnp.int32)
     for code, margin in ((LEFT_ATMOSPHERE, atmosphere0), (GROUND_CONTACT, ground0)):
         if margin is None:

@@ -119,6 +119,7 @@ def test_grad_wrt_wind_parameters_matches_finite_differences(fixed_step):
     assert np.abs(np.asarray(jac[:, 3:6])).max() > 0.1  # the gust matters to the result
 
 
+@pytest.mark.slow
 def test_forward_mode_equals_reverse_mode():
     """Forward mode (diffrax's ForwardMode adjoint) equals reverse mode on the same steps.
 
@@ -132,6 +133,7 @@ def test_forward_mode_equals_reverse_mode():
     np.testing.assert_allclose(jac_fwd, jac_rev, rtol=1e-9, atol=1e-9)
 
 
+@pytest.mark.slow
 def test_second_call_does_not_recompile():
     traces = []
 
@@ -139,9 +141,9 @@ def test_second_call_does_not_recompile():
         traces.append(1)  # runs only while JAX traces
         return p * jnp.array([1.0, 0.5, 0.0]) * (1.0 - r[2] / 1000.0)
 
-    def run(p, y0):
+    def run(p, y0, **kw):
         wind = ja.wind.Function(wind_fn, p)
-        return ja.simulate(MODEL, y0, t1=T1, ts=TS, wind=wind, controls=CONTROLS)
+        return ja.simulate(MODEL, y0, t1=T1, ts=TS, wind=wind, controls=CONTROLS, **kw)
 
     run(jnp.asarray(2.0), Y0)
     n_first = len(traces)
@@ -150,6 +152,10 @@ def test_second_call_does_not_recompile():
     out = run(jnp.asarray(3.0), y0b)  # new values, same structure: no new trace
     assert len(traces) == n_first
     assert out.success
+    # Other tolerances (Python floats) are values too, not a new program.
+    out = run(jnp.asarray(3.0), y0b, rtol=1e-8, atol=1e-9)
+    assert len(traces) == n_first
+    assert out.success and int(out.stats["num_steps"]) > 0
 
 
 def test_default_and_constant_controls_do_not_recompile():
@@ -174,6 +180,7 @@ def test_default_and_constant_controls_do_not_recompile():
         assert len(traces) == n_first
 
 
+@pytest.mark.slow
 def test_failed_element_of_a_batch_is_flagged_not_filled():
     """A NaN wind in one batch element fails that element only, with its result code."""
     params = batch_params(4, seed=1)
@@ -227,6 +234,7 @@ def test_bad_initial_states():
         MODEL.initial_state(position_n=(0.0, -100.0), airspeed=50.0)
 
 
+@pytest.mark.slow
 def test_non_unit_quaternion_and_bad_airspeed_are_runtime_errors():
     bad_q = eqx.tree_at(lambda s: s.q_o_abar, Y0, Y0.q_o_abar * 1.1)
     with pytest.raises(Exception, match="unit quaternion"):
@@ -270,6 +278,7 @@ def test_schedule_validation():
         ja.controls.Schedule([0.0, 1.0], ja.PointMassInputs(alpha=[0.0, 0.1, 0.2]))
 
 
+@pytest.mark.slow
 def test_float32_flight_with_a_float64_schedule():
     """Under x64, a float32 state with a (float64) Schedule integrates in float32."""
     y32 = jax.tree.map(lambda x: jnp.asarray(x, jnp.float32), Y0)
