@@ -291,13 +291,7 @@ def cartesian_sensitivities(ds):
     """
     import xarray as xr
 
-    ds = sweep_dataset(ds, "cartesian_sensitivities")
-    for name in ("sensitivity", "parameter_scale"):
-        if name not in ds:
-            raise ValueError(
-                f"cartesian_sensitivities: the dataset has no {name!r} variable; run the sweep "
-                "with sensitivities enabled."
-            )
+    ds = sweep_dataset(ds, "cartesian_sensitivities", needs=("sensitivity", "parameter_scale"))
     sens_da = ds["sensitivity"].transpose("sample", "outcome", "parameter")
     sens = np.asarray(sens_da.values, dtype=float)
     parameters = [str(p) for p in sens_da["parameter"].values]
@@ -390,13 +384,7 @@ def rank_sensitivities(ds) -> dict[str, list[tuple[str, float]]]:
     a successful sample or a wind speed of exactly 0, ranks last rather than being
     averaged away).
     """
-    ds = sweep_dataset(ds, "rank_sensitivities")
-    for name in ("sensitivity", "parameter_scale"):
-        if name not in ds:
-            raise ValueError(
-                f"rank_sensitivities: the dataset has no {name!r} variable; run the sweep with "
-                "sensitivities enabled."
-            )
+    ds = sweep_dataset(ds, "rank_sensitivities", needs=("sensitivity", "parameter_scale"))
     success = success_mask(ds, "rank_sensitivities")
     if not np.any(success):
         raise ValueError("rank_sensitivities: no sample succeeded, so there is nothing to rank.")
@@ -422,8 +410,9 @@ def _nan_last(value: float) -> float:
     return -math.inf if math.isnan(value) else value
 
 
-def sweep_dataset(ds, caller: str):
-    """The sweep's ``xarray.Dataset``, from itself or from a ``SweepResult`` (``.dataset``)."""
+def sweep_dataset(ds, caller: str, needs: tuple[str, ...] = ()):
+    """The sweep's ``xarray.Dataset``, from itself or from a ``SweepResult`` (``.dataset``),
+    refused in one line if it lacks one of the variables ``needs`` (sensitivities)."""
     import xarray as xr
 
     if not isinstance(ds, xr.Dataset):
@@ -435,6 +424,12 @@ def sweep_dataset(ds, caller: str):
         )
     if "sample" not in ds.dims:
         raise ValueError(f"{caller}: the dataset has no 'sample' dimension; is it a sweep result?")
+    for name in needs:
+        if name not in ds:
+            raise ValueError(
+                f"{caller}: the dataset has no {name!r} variable; run the sweep with "
+                "sensitivities enabled."
+            )
     return ds
 
 
