@@ -17,7 +17,6 @@
   with messages that say what to do.
 """
 
-import dataclasses
 import json
 import subprocess
 import sys
@@ -32,17 +31,24 @@ import numpy as np
 import optax
 import optimistix as optx
 import pytest
+from glider_case import (
+    AEROBATIC,
+    AIRSPEED,
+    ALTITUDE,
+    NOISE,
+    glide_trim,
+    glider,
+    pulse,
+)
 
 import jaxaero as ja
 from jaxaero import IdentificationResult, identify
-from jaxaero.aircraft import AeroInput, Aircraft, LinearAero
+from jaxaero.aircraft import AeroInput
 from jaxaero.controls import Schedule
 from jaxaero.io import FlightLog
 
 RATE = 25.0  # Hz
 DURATION = 12.0  # s
-AIRSPEED = 50.0  # m/s
-ALTITUDE = 1000.0  # m
 PARAMS = [
     "CL_alpha",
     "CL_de",
@@ -57,30 +63,7 @@ PARAMS = [
 ]
 # The measured signals fitted, the same for both logs (one compiled fit for both).
 SIGNALS = ("airspeed", "alpha", "beta", "p", "q", "r", "roll", "pitch", "yaw", "ax", "ay", "az")
-# Sensor noise standard deviations (SI): air-data vane and pitot, MEMS gyros and
-# accelerometers, attitude from an AHRS, baro altitude; of the order of a small UAV's.
-NOISE = dict(
-    airspeed=0.2,
-    alpha=0.003,
-    beta=0.003,
-    p=0.003,
-    q=0.003,
-    r=0.003,
-    roll=0.003,
-    pitch=0.003,
-    yaw=0.003,
-    ax=0.05,
-    ay=0.05,
-    az=0.1,
-    altitude=1.0,
-)
 DRAWS = 8  # noise realisations for the standard-error check
-COEFFICIENT_NAMES = [
-    f.name
-    for f in dataclasses.fields(LinearAero)
-    if f.name not in ("alpha_stall", "stall_sharpness")
-]
-AEROBATIC = {n: float(getattr(ja.aircraft.aerobatic().aero, n)) for n in COEFFICIENT_NAMES}
 # The derivatives written into tests/jsbsim_linear/aircraft/linear/linear.xml.
 JSBSIM_COEFFICIENTS = dict(
     CL0=0.1,
@@ -112,49 +95,17 @@ JSBSIM_ROOT = Path(__file__).resolve().parent / "jsbsim_linear"
 FT = 0.3048
 
 
-def glider(coefficients) -> Aircraft:
-    """The aerobatic aircraft's mass, inertia and geometry, no engine, linear aerodynamics."""
-    return Aircraft(
-        mass=850.0,
-        reference_area=10.7,
-        span=8.0,
-        chord=1.34,
-        inertia=np.diag([560.0, 1050.0, 1300.0]),
-        aero=LinearAero(**coefficients),
-    )
-
-
-def glide_trim(c, airspeed=AIRSPEED, altitude=ALTITUDE, g=9.80665, mass=850.0, area=10.7):
-    """α, flight-path angle γ and elevator of the steady straight glide (q = 0, β = 0).
-
-    Wind axes: ``L = W cos γ``, ``D = −W sin γ``, ``C_m = 0`` with the linear model;
-    a fixed point in γ (converges in a few iterations: D/L is small).
-    """
-    qs = 0.5 * float(ja.US76()(altitude).density) * airspeed**2 * area
-    gamma = 0.0
-    for _ in range(50):
-        cl = mass * g * np.cos(gamma) / qs
-        a = np.array([[c["CL_alpha"], c["CL_de"]], [c["Cm_alpha"], c["Cm_de"]]])
-        alpha, elevator = np.linalg.solve(a, [cl - c["CL0"], -c["Cm0"]])
-        gamma = -np.arctan((c["CD0"] + c["CD_k"] * cl**2) / cl)
-    return float(alpha), float(gamma), float(elevator)
-
-
-def _pulse(t, t0, t1, ramp=0.1):
-    return np.clip((t - t0) / ramp + 0.5, 0, 1) * np.clip((t1 - t) / ramp + 0.5, 0, 1)
-
-
 def manoeuvre(t, elevator0):
     """3-2-1-1 elevator (0.02 rad, 0.6 s unit, from 1 s), aileron and rudder doublets."""
     u, e = 0.6, 1.0
     de = 0.02 * (
-        _pulse(t, e, e + 3 * u)
-        - _pulse(t, e + 3 * u, e + 5 * u)
-        + _pulse(t, e + 5 * u, e + 6 * u)
-        - _pulse(t, e + 6 * u, e + 7 * u)
+        pulse(t, e, e + 3 * u)
+        - pulse(t, e + 3 * u, e + 5 * u)
+        + pulse(t, e + 5 * u, e + 6 * u)
+        - pulse(t, e + 6 * u, e + 7 * u)
     )
-    da = 0.04 * (_pulse(t, 6.5, 7.0) - _pulse(t, 7.0, 7.5))
-    dr = 0.04 * (_pulse(t, 9.0, 9.5) - _pulse(t, 9.5, 10.0))
+    da = 0.04 * (pulse(t, 6.5, 7.0) - pulse(t, 7.0, 7.5))
+    dr = 0.04 * (pulse(t, 9.0, 9.5) - pulse(t, 9.5, 10.0))
     return elevator0 + de, da, dr
 
 
@@ -227,6 +178,7 @@ def synthetic_flight():
     return model, ts, {k: np.asarray(v, float) for k, v in signals.items()}, traj, schedule
 
 
+@pytest.mark.slow
 def test_log_from_trajectory(synthetic_flight):
     """``FlightLog.from_trajectory`` reads what the fixture computes independently.
 
@@ -277,6 +229,7 @@ def draws(synthetic):
     return [fit(model, noisy_log(ts, signals, seed)) for seed in range(DRAWS)]
 
 
+@pytest.mark.slow
 def test_output_error_within_three_stderr(draws):
     res = draws[0]
     assert res.success
@@ -698,26 +651,6 @@ def test_two_logs_add_information(synthetic, draws):
 
 
 @pytest.mark.slow
-def test_reverse_mode_matches_forward(synthetic, draws):
-    """adjoint=RecursiveCheckpointAdjoint() (reverse mode, jacrev) takes the same steps as
-    forward mode: both fits started at forward mode's optimum (so each needs few steps; the
-    long descent from 20 % off is forward mode's test above) end at the same estimates and
-    standard errors, to 1e-3 stderr and 1e-6 relative (both differentiate the same
-    discretised solve, to rounding)."""
-    model, ts, signals = synthetic
-    start = dict(draws[0].values)
-    log = noisy_log(ts, signals, 0)
-    fwd = fit(model, log, initial=start)
-    rev = fit(model, log, initial=start, adjoint=diffrax.RecursiveCheckpointAdjoint())
-    assert fwd.success and rev.success
-    for name in PARAMS:
-        assert abs(rev.values[name] - fwd.values[name]) < 1e-3 * fwd.stderr[name]
-        assert rev.stderr[name] == pytest.approx(fwd.stderr[name], rel=1e-6)
-        # and that optimum is the forward fit's from 20 % off
-        assert abs(fwd.values[name] - draws[0].values[name]) < 0.05 * draws[0].stderr[name]
-
-
-@pytest.mark.slow
 def test_steady_wind_estimated(synthetic):
     """A flight in a steady 4 m/s north, −3 m/s east wind, whose log holds only air-relative
     and inertial sensors plus the kinematic velocity: with estimate_wind the wind comes
@@ -771,32 +704,6 @@ def test_steady_wind_estimated(synthetic):
         assert abs(res.values[name] - true) < 0.3, name
     for name in PARAMS:
         assert abs(res.values[name] - AEROBATIC[name]) < 3.0 * res.stderr[name], name
-
-
-@pytest.mark.slow
-def test_optax_path_descends(synthetic):
-    """solver=optax.adam(0.02) (Adam on the normalised parameters, 300 steps per noise round,
-    two rounds: the first weighs by the noise seen at the start, the second by the noise
-    re-estimated at its result): a first-order method, slow along the ill-conditioned lift
-    directions (measured: at most 3.0 LM stderr from the LM optimum after two rounds, 5.2
-    after one), so the check is that it gets most of the way: every estimate within 4 LM
-    standard errors of the Levenberg–Marquardt optimum of the same problem, from 20 % off
-    (≈ 5–300 stderr)."""
-    model, ts, signals = synthetic
-    log = noisy_log(ts, signals, 0)
-    lm = identify(start_model(model), log, PARAMS, signals=SIGNALS)
-    adam = identify(
-        start_model(model),
-        log,
-        PARAMS,
-        signals=SIGNALS,
-        solver=optax.adam(0.02),
-        max_iterations=300,
-        noise_rounds=2,
-    )
-    assert adam.method == "output_error (optax)" and adam.iterations == 600
-    for name in PARAMS:
-        assert abs(adam.values[name] - lm.values[name]) < 4.0 * lm.stderr[name], name
 
 
 def test_first_round_noise_from_second_differences():

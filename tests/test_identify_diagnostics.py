@@ -27,7 +27,18 @@ import diffrax
 import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
+import optax
 import pytest
+from glider_case import (
+    AEROBATIC,
+    AIRSPEED,
+    ALTITUDE,
+    COEFFICIENT_NAMES,
+    NOISE,
+    glide_trim,
+    glider,
+    pulse,
+)
 
 import jaxaero as ja
 from jaxaero import identify
@@ -37,74 +48,26 @@ from jaxaero._identify._data import check_first_samples
 from jaxaero._identify._layout import layout_of, start_values
 from jaxaero._identify._output import setup
 from jaxaero._identify._report import SEPARATOR
-from jaxaero.aircraft import Aircraft, LinearAero
 from jaxaero.controls import Schedule
 from jaxaero.io import FlightLog
 
 RATE = 20.0  # Hz
 DURATION = 3.0  # s
-AIRSPEED = 50.0  # m/s
-ALTITUDE = 1000.0  # m
 PARAMS = ["CL_alpha", "Cm_alpha", "Cm_q", "Cm_de", "Cl_p", "Cn_r"]
 SIGNALS = ("airspeed", "alpha", "beta", "p", "q", "r", "roll", "pitch", "yaw", "ax", "ay", "az")
-# As in tests/test_identify.py: a small UAV's air data, gyros, AHRS and accelerometers.
-NOISE = dict(
-    airspeed=0.2,
-    alpha=0.003,
-    beta=0.003,
-    p=0.003,
-    q=0.003,
-    r=0.003,
-    roll=0.003,
-    pitch=0.003,
-    yaw=0.003,
-    ax=0.05,
-    ay=0.05,
-    az=0.1,
-    altitude=1.0,
-)
-COEFFICIENTS = {
-    n: float(getattr(ja.aircraft.aerobatic().aero, n))
-    for n in (f.name for f in dataclasses.fields(LinearAero))
-    if n not in ("alpha_stall", "stall_sharpness")
-}
-
-
-def glide_trim(c, g=9.80665, mass=850.0, area=10.7):
-    """α, flight-path angle γ and elevator of the steady straight glide (as in
-    tests/test_identify.py: lift = W cos γ, drag = −W sin γ, C_m = 0)."""
-    qs = 0.5 * float(ja.US76()(ALTITUDE).density) * AIRSPEED**2 * area
-    gamma = 0.0
-    for _ in range(50):
-        cl = mass * g * np.cos(gamma) / qs
-        a = np.array([[c["CL_alpha"], c["CL_de"]], [c["Cm_alpha"], c["Cm_de"]]])
-        alpha, elevator = np.linalg.solve(a, [cl - c["CL0"], -c["Cm0"]])
-        gamma = -np.arctan((c["CD0"] + c["CD_k"] * cl**2) / cl)
-    return float(alpha), float(gamma), float(elevator)
-
-
-def _pulse(t, t0, t1, ramp=0.1):
-    return np.clip((t - t0) / ramp + 0.5, 0, 1) * np.clip((t1 - t) / ramp + 0.5, 0, 1)
+COEFFICIENTS = {n: AEROBATIC[n] for n in COEFFICIENT_NAMES}
 
 
 @pytest.fixture(scope="module")
 def flight():
     """The true model, the log of its flight (noisy but for the first sample), the trim
     α (rad) and the noise-free log."""
-    aircraft = Aircraft(
-        mass=850.0,
-        reference_area=10.7,
-        span=8.0,
-        chord=1.34,
-        inertia=np.diag([560.0, 1050.0, 1300.0]),
-        aero=LinearAero(**COEFFICIENTS),
-    )
-    model = ja.SixDofSequential(aircraft)
+    model = ja.SixDofSequential(glider(COEFFICIENTS))
     alpha, gamma, elevator0 = glide_trim(COEFFICIENTS)
     ts = np.arange(0.0, DURATION + 1e-9, 1.0 / RATE)
-    de = elevator0 + 0.03 * (_pulse(ts, 0.3, 0.9) - _pulse(ts, 0.9, 1.5))
-    da = 0.04 * (_pulse(ts, 1.5, 2.0) - _pulse(ts, 2.0, 2.5))
-    dr = 0.04 * (_pulse(ts, 2.0, 2.5) - _pulse(ts, 2.5, 3.0))
+    de = elevator0 + 0.03 * (pulse(ts, 0.3, 0.9) - pulse(ts, 0.9, 1.5))
+    da = 0.04 * (pulse(ts, 1.5, 2.0) - pulse(ts, 2.0, 2.5))
+    dr = 0.04 * (pulse(ts, 2.0, 2.5) - pulse(ts, 2.5, 3.0))
     schedule = Schedule(ts, ja.SixDofInputs(de, da, dr, 0.0 * ts))
     y0 = model.initial_state(
         position_n=(0.0, 0.0, -ALTITUDE), airspeed=AIRSPEED, inclination=gamma, alpha=alpha
@@ -202,6 +165,7 @@ def table(text: str, first: str) -> tuple[list[str], list[list[str]]]:
 # --- a sound fit -----------------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_sound_fit_says_nothing(sound):
     """The log as flown: no warning, no diagnosis, every noise estimated (within 30 % of
     the sensor's: 60 noisy samples), the corrected errors close to the bounds."""
@@ -397,6 +361,7 @@ def test_invalid_start_is_one_line(flight):
     assert "airspeed V_A must be > 1.0 m/s" in message and "log.slice" in message
 
 
+@pytest.mark.slow
 def test_invalid_trial_state_is_a_failed_residual(flight):
     """Inside the optimiser a candidate with |β| past max_sideslip is not simulated (the
     model's runtime check would end the fit): its residuals are FAILED and the result
@@ -432,3 +397,47 @@ def test_invalid_trial_state_is_a_failed_residual(flight):
             assert np.all(np.abs(np.asarray(r)) < rs.FAILED)
         else:
             assert np.all(np.asarray(r) == rs.FAILED)
+
+
+@pytest.mark.slow
+def test_reverse_mode_jacobian_equals_forward_mode(flight):
+    """identify(adjoint=diffrax.RecursiveCheckpointAdjoint()) builds the residual Jacobian
+    row by row with backward passes (``jax.vjp``, ``_REV_BATCH`` rows at a time); forward
+    mode (the default) column by column with tangent integrations. Both differentiate the
+    same discretised solve, so at a point away from the start (every parameter and
+    initial state moved) the residuals and the Jacobians agree to rounding (two compiled
+    programs: residuals ~2e-14 apart, Jacobians 1e-15 of the largest entry): 1e-10 of it."""
+    model, log, *_ = flight
+    layout = layout_of(model, PARAMS, [log], False, True)
+    start = start_values(model, layout, None)
+
+    def jacobian(adjoint):
+        data = setup(model, [log], layout, start, SIGNALS, ja.wind.Calm(), adjoint, 1e-7, 1e-7,
+                     None, None, jnp.float64)  # fmt: skip
+        x = jnp.linspace(-0.2, 0.2, len(layout.names))
+        return rs.value_and_jacobian(x, data, jnp.ones(len(SIGNALS)))
+
+    r_fwd, j_fwd = jacobian(diffrax.ForwardMode())
+    r_rev, j_rev = jacobian(diffrax.RecursiveCheckpointAdjoint())
+    assert j_fwd.shape == (r_fwd.size, len(layout.names)) == j_rev.shape
+    np.testing.assert_allclose(r_rev, r_fwd, rtol=0, atol=1e-10)
+    scale = float(jnp.max(jnp.abs(j_fwd)))
+    assert scale > 0 and np.all(np.any(np.asarray(j_fwd) != 0, axis=0))  # every column seen
+    np.testing.assert_allclose(j_rev, j_fwd, rtol=0, atol=1e-10 * scale)
+
+
+@pytest.mark.slow
+def test_optax_path_descends(flight, sound):
+    """solver=optax.adam(0.02) (Adam on the normalised parameters, 150 steps per noise round,
+    two rounds: the first weighs by the noise seen at the start, the second by the noise
+    re-estimated at its result): a first-order method, slow along ill-conditioned
+    directions, so the check is that it gets most of the way from 20 % off (6 to 83
+    standard errors here): every estimate within 4 standard errors of the
+    Levenberg–Marquardt optimum of the same problem (``sound``; measured: at most 0.25)."""
+    model, log, *_ = flight
+    lm, _ = sound
+    adam = identify(start_model(model), log, PARAMS, signals=SIGNALS, solver=optax.adam(0.02),
+                    max_iterations=150, noise_rounds=2)  # fmt: skip
+    assert adam.method == "output_error (optax)" and adam.iterations == 300
+    for name in PARAMS:
+        assert abs(adam.values[name] - lm.values[name]) < 4.0 * lm.stderr[name], name

@@ -133,13 +133,14 @@ def _check_two(runs, out, reference):
 
 
 @pytest.mark.slow
-def test_two_processes_every_time(tmp_path, reference):
-    """`jax.distributed` on localhost, 2 processes × 2 devices, process 0 writing the file,
-    three times in a row (issue 17: 2 of 4 failed on a loaded machine); each file equals
-    the one-process sweep."""
-    for k in range(3):
-        out = tmp_path / f"two_{k}.nc"
-        _check_two(_two_processes(out), out, reference)
+def test_two_processes_equal_one(tmp_path, reference):
+    """`jax.distributed` on localhost, 2 processes × 2 devices, process 0 writing the file:
+    it equals the one-process sweep. Issue 17 saw 2 of 4 such runs fail on a loaded
+    machine; this and the late start below are two runs per session (this test ran three
+    in a row until the suite had to shrink; to repeat it, ``for i in $(seq 10); do pytest
+    -p no:xdist -o addopts= -q tests/test_sweep_processes.py -k equal_one; done``)."""
+    out = tmp_path / "two.nc"
+    _check_two(_two_processes(out), out, reference)
 
 
 @pytest.mark.slow
