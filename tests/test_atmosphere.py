@@ -230,6 +230,7 @@ def test_abstract_atmosphere_cannot_be_instantiated():
         assert issubclass(cls, ja.AbstractAtmosphere)
 
 
+@pytest.mark.slow
 def test_user_atmosphere_flies():
     """A user subclass flown for 1 s is the atmosphere the model uses.
 

@@ -136,6 +136,7 @@ def glide():
     return y0, tr
 
 
+@pytest.mark.slow
 def test_ground_contact_ends_the_flight_with_its_own_code(glide):
     import diffrax
 
@@ -191,6 +192,7 @@ def test_ground_contact_is_a_named_failure_code_of_a_sweep(glide):
     assert "failed with ground_contact: 1" in result.summary()
 
 
+@pytest.mark.slow
 def test_batched_flights_are_flagged_per_element():
     """Under vmap with throw=False: a start underground or above the atmosphere is flagged
     at t0 (not refused: the values are traced), a flight leaving the atmosphere ends with

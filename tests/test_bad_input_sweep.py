@@ -71,6 +71,7 @@ def _one_line(e) -> str:
 # 1, 2: chunk files checked on resume
 
 
+@pytest.mark.slow
 def test_resume_flies_again_a_chunk_file_copied_over_another(small, reference, tmp_path):
     """Chunk 0 copied over chunk 1: its samples are 0–3, not 4–7; resume flies chunk 1 again
     (naming it) and the result equals an uninterrupted run, not 4 fill values as failures."""

@@ -27,6 +27,7 @@ def default_run(tmp_path_factory):
     return code, out, plots
 
 
+@pytest.mark.slow
 def test_default_scenario_writes_readable_outputs(default_run, capsys):
     code, out, plots = default_run
     assert code == 0
@@ -93,6 +94,7 @@ direction = {uniform = {low = 0.0, high = 360.0}}
 """
 
 
+@pytest.mark.slow
 def test_interrupted_sweep_says_what_is_saved_and_resume_finishes(tmp_path, monkeypatch, capsys):
     """Ctrl-C while chunk 1 is written: the message names the flights of chunk 0 (counted in
     its file) and the chunk folder; --resume then ends with an uninterrupted run's data.
@@ -207,6 +209,7 @@ def test_printed_config_is_the_default_scenario():
     assert printed.t1 == default.t1
 
 
+@pytest.mark.slow
 def test_simulate_plots_one_flight(tmp_path, capsys):
     png = tmp_path / "flight.png"
     assert main(["simulate", "--out", str(png)]) == 0

@@ -137,6 +137,7 @@ def _log_shear(speed, direction):
                                  0.0 * speed]))  # fmt: skip
 
 
+@pytest.mark.slow
 def test_any_wind_field_is_swept_through_sampled():
     """A family with no sampling code: LogShear through ``Sampled`` and ``ja.sweep``."""
     wind = S.WindDistribution(

@@ -63,6 +63,7 @@ def cuban_entry():
     return model, y0, guidance, ja.controls.Autopilot(guidance, model)
 
 
+@pytest.mark.slow
 def test_autopilot_steps_end_on_the_guidance_breakpoints(cuban_entry):
     """The Autopilot's flight is the flight with ``step_ts = guidance times``, bit for bit.
 
@@ -98,6 +99,7 @@ class _Kinked(ja.controls.AbstractControls):
         return jnp.reshape(self.kink, (1,))
 
 
+@pytest.mark.slow
 def test_custom_controls_breakpoints_are_honoured():
     model = ja.PointMassQuaternion(AEROBATIC)
     y0 = model.initial_state(position_n=(0.0, 0.0, -1000.0), airspeed=80.0)
@@ -116,6 +118,7 @@ def test_custom_controls_breakpoints_are_honoured():
     _assert_other_steps(default, hidden)
 
 
+@pytest.mark.slow
 def test_plain_lambda_is_still_accepted():
     """A lambda flies like the same constant inputs as ``Constant`` or as an inputs object.
 
@@ -137,6 +140,7 @@ def test_plain_lambda_is_still_accepted():
 GAINS = (0.1, 0.3, 0.05, 0.2, 0.1)  # k_q, k_θ, k_p, k_φ, k_r
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("model_cls", [ja.SixDofSequential, ja.SixDofReference])
 def test_stability_augmentation_formula(model_cls):
     """The SAS's inputs along a rolling, pitching flight equal its formula evaluated with

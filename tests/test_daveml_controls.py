@@ -95,6 +95,7 @@ def test_law_at_trim_matches_the_file_fed_by_hand(f16):
     assert np.abs(got[0, 1:] - trim[0]).min() > 0.1  # elevator, deg
 
 
+@pytest.mark.slow
 def test_sas_holds_trim_and_autopilot_climbs(f16):
     """6 s with SAS on from the trim stays near it; 6 s with the autopilot and the altitude
     command 100 ft above climbs towards it.

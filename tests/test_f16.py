@@ -184,6 +184,7 @@ def _solve_level(vt, h, xcg, y0):
     return sol.value, sol.result
 
 
+@pytest.mark.slow
 def test_trim_level_502():
     """§3.6: VT 502 ft/s, h 0, xcg 0.35 -> alpha 0.03691 rad, throttle 0.1385, el -0.7588 deg."""
     y, result = _solve_level(502.0, 0.0, 0.35, jnp.array([0.2, 0.0, 0.03]))

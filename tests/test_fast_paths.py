@@ -68,6 +68,7 @@ def _turbulence(key=0):
                                     advection_n=(3.0, -2.0, 0.0))  # fmt: skip
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", ["turbulence", "sum"])
 def test_closed_form_wind_jacobian_equals_jacfwd(kind):
     """Same wind bit for bit, same gradient and time partial to 1e-13 relative."""
@@ -97,6 +98,7 @@ def test_closed_form_wind_jacobian_equals_jacfwd(kind):
     np.testing.assert_allclose(closed, plain, rtol=1e-13, atol=1e-16)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", ["turbulence", "prepared", "sum", "downburst"])
 def test_rate_and_rotation_equals_jacfwd(kind):
     """``∂V/∂t + G v`` and ``½ curl V`` against ``jax.jacfwd`` of the field, and so are their
@@ -134,6 +136,7 @@ def test_rate_and_rotation_equals_jacfwd(kind):
         np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12 * np.max(np.abs(want)))
 
 
+@pytest.mark.slow
 def test_end_points_saving_equals_traced_ts():
     """Default ts (ends only, no per-step interpolation) vs the same times passed traced."""
     model = ja.PointMassQuaternion(ja.aircraft.aerobatic())
@@ -265,6 +268,7 @@ def test_unrolled_tsit5_is_diffrax_tsit5():
     assert np.all(np.isfinite(np.asarray(gb))) and np.any(np.asarray(gb) != 0)
 
 
+@pytest.mark.slow
 def test_unrolled_tsit5_batched_failure_is_per_flight():
     """Under vmap with throw=False a flight that runs out of steps is flagged on its own."""
     model, wind, y0, controls = _pm_flight()

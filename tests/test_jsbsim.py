@@ -353,6 +353,7 @@ def differences(jsb, traj):
     )
 
 
+@pytest.mark.slow
 def test_jsbsim_setup(drop):
     """JSBSim flies the NESC sphere on its WGS-84/J2 Earth, with the wind meant."""
     setup, jsb = drop["setup"], drop["jsbsim"]
@@ -393,6 +394,7 @@ def test_jaxaero_matches_jsbsim(drop):
     assert np.max(np.abs(d["airspeed"])) < TOL_AIRSPEED_FPS
 
 
+@pytest.mark.slow
 def test_residual_is_jsbsim_atmosphere(drop):
     """The remaining difference is JSBSim's US76, not the dynamics."""
     jsb = drop["jsbsim"]

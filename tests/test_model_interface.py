@@ -168,6 +168,7 @@ def test_specific_force_in_steady_flight_is_minus_gravity(cls):
     assert isinstance(out, ja.Outputs)
 
 
+@pytest.mark.slow
 def test_damping_sees_the_rotation_relative_to_the_air_mass_on_wgs84():
     """DESIGN.md §3: ``(p, q, r)_A = ω^IB_B − M_BE ω^IE − M_BO ω_W`` for both 6-DoF models.
 
@@ -221,6 +222,7 @@ def test_wings_level_and_coordinated_trim_agree_in_straight_flight():
     assert float(jnp.linalg.norm(b.residual)) < 1e-8
 
 
+@pytest.mark.slow
 def test_trim_heading_and_turn_then_stays_steady():
     """``heading`` fixes the body yaw (checked on the model's outputs, 1e-9 rad); the
     trimmed steady turn flown for 4 s keeps V_A, α, β and the body rates (1e-6)."""
@@ -274,6 +276,7 @@ def test_trim_bad_holds_and_infeasible_points():
 # --- simple bodies ---------------------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_sphere_flies_in_both_six_dof_models_without_span_or_chord():
     """A drag-only sphere (no span, no chord) in both 6-DoF models and the point mass:
     the same translational motion through a shear (model A vs B vs C, 1e-7 m over 5 s
@@ -300,6 +303,7 @@ def test_sphere_flies_in_both_six_dof_models_without_span_or_chord():
         ja.SixDofSequential(bare)
 
 
+@pytest.mark.slow
 def test_reference_model_starts_from_rest_like_a_falling_sphere():
     """SixDofReference from V_A = 0 (NASA case 1's start): in vacuum-like thin drag the
     first second is free fall, ``h = h0 − g t²/2``, within the drag's effect (1e-3 m)."""
@@ -317,6 +321,7 @@ def test_models_refuse_a_non_atmosphere():
         ja.SixDofSequential(AEROBATIC, atmosphere=object())
 
 
+@pytest.mark.slow
 def test_outputs_and_initial_state_under_jit_and_vmap():
     """``initial_state`` traces (vmap over airspeeds) and equals the loop (exactly)."""
     model = ja.SixDofSequential(AEROBATIC)

@@ -64,6 +64,7 @@ def load(shared_dir, case, sim):
     return {k: np.array([float(r[k]) for r in rows]) for k in rows[0] if rows[0][k] != ""}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case", [7, 8])
 def test_nesc_against_closest_reference(flights, shared_dir, case):
     tr = flights[case]

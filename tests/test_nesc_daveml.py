@@ -121,6 +121,7 @@ def initial(case):
                 body_rates=(0.0, 0.0, 0.0))  # fmt: skip
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case", sorted(FOLDERS))
 def test_daveml_vehicles_match_nasa_references(nesc, case):
     """Position, velocity, attitude and rates over 30 s against the closest reference,

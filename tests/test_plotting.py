@@ -285,6 +285,7 @@ def flight_png(flight, tmp_path_factory):
     return out
 
 
+@pytest.mark.slow
 def test_plot_trajectory_of_a_real_flight(flight, flight_png):
     assert flight.success and np.ptp(np.asarray(flight.bank)) > 0.5  # it does roll
     assert_png(flight_png)
@@ -296,6 +297,7 @@ def test_plot_trajectory_of_a_real_flight(flight, flight_png):
         plot_trajectory(flight.position_n, flight_png, overwrite=True)
 
 
+@pytest.mark.slow
 def test_plot_trajectory_batch_and_six_dof_panels(flight, flight_png, tmp_path):
     """A batch of two (the second failed half-way: inf samples) and 6-DoF fields filled in."""
     n = flight.ts.shape[0]

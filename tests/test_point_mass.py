@@ -47,6 +47,7 @@ def still_cuban():
     return ja.simulate(FLAT, entry(FLAT), t1=T_CUBAN, ts=ts, controls=CUBAN, **TIGHT)
 
 
+@pytest.mark.slow
 def test_maneuvers_fly_as_documented(still_cuban):
     """The Half-Cuban Eight reverses course and ends upright and level; the loop closes."""
     tr = still_cuban
@@ -118,6 +119,7 @@ def test_quaternion_model_equals_angle_model_in_varying_wind(earth):
     np.testing.assert_allclose(jnp.cos(tq.bank - ta.bank), 1.0, atol=1e-12)
 
 
+@pytest.mark.slow
 def test_loop_through_the_vertical_conserves_energy_balance():
     """The quaternion model flies a loop: |q| stays 1 and ΔE equals the work of thrust and drag.
 
@@ -143,6 +145,7 @@ def test_loop_through_the_vertical_conserves_energy_balance():
     assert np.ptp(np.asarray(specific_energy)) > 300.0  # the energy does change a lot
 
 
+@pytest.mark.slow
 def test_angle_model_is_singular_at_the_vertical():
     """A vertical line with sideslip: the quaternion model flies it, the angle model struggles.
 
@@ -199,6 +202,7 @@ def kinematic_reference(earth, sphere, wind, y_pos, v_k, t1, ts):
     return sol.ys
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("earth", [ja.FlatEarth(), ja.WGS84(origin_latitude=0.6)], ids=str)
 def test_drag_body_in_strong_wind_matches_kinematic_formulation(earth):
     """A sphere through shear + downburst + travelling gust + turbulence, both earths.
@@ -225,6 +229,7 @@ def test_drag_body_in_strong_wind_matches_kinematic_formulation(earth):
     np.testing.assert_allclose(tr.velocity_o, vel, atol=1e-6)
 
 
+@pytest.mark.slow
 def test_round_earth_latitude_longitude_outputs():
     earth = ja.WGS84(origin_latitude=0.3, origin_longitude=-0.2)
     model = ja.PointMassQuaternion(AEROBATIC, earth=earth)

@@ -13,6 +13,7 @@ it; the position state is not.)
 
 import jax.numpy as jnp
 import numpy as np
+import pytest
 
 import jaxaero as ja
 
@@ -20,6 +21,7 @@ DEG = np.pi / 180.0
 SPHERE = dict(radius=6371000.0, gm=3.986004418e14)  # not rotating
 
 
+@pytest.mark.slow
 def test_past_the_pole_equals_along_the_equator():
     aircraft = ja.aircraft.aerobatic()
     ts = jnp.linspace(0.0, 140.0, 15)

@@ -82,6 +82,7 @@ def autopilot_loops():
     return out
 
 
+@pytest.mark.slow
 def test_sequential_flies_the_loop_and_agrees_with_reference(autopilot_loops):
     """The point-mass loop flown by the autopilot: through γ = ±90° without singularity.
 
@@ -100,6 +101,7 @@ def test_sequential_flies_the_loop_and_agrees_with_reference(autopilot_loops):
     np.testing.assert_allclose(a.airspeed, np.linalg.norm(v, axis=1), rtol=1e-12)
 
 
+@pytest.mark.slow
 def test_galilean_shift_six_dof():
     """Steady horizontal wind on a flat Earth: the still-air flight shifted by V_W t."""
     seq = ja.SixDofSequential(AEROBATIC)
@@ -198,6 +200,7 @@ def test_f16_state_derivative_check_case():
     assert np.all(rel[rotational] < 3e-4), rel
 
 
+@pytest.mark.slow
 def test_f16_trim_502_fps_and_it_stays_put():
     """Trim at VT = 502 ft/s, h = 0, xcg = 0.35: α = 0.03691 rad, throttle 0.1385,
     elevator −0.7588° (book, printed precision); then 30 s of flight stay in trim."""
@@ -215,6 +218,7 @@ def test_f16_trim_502_fps_and_it_stays_put():
     np.testing.assert_allclose(tr.alpha, r.alpha, atol=1e-7)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "aircraft, speeds",
     [(AEROBATIC, (45.0, 70.0, 88.0)), (ja.aircraft.f16(), (150.0, 250.0))],
@@ -232,6 +236,7 @@ def test_trims_hold_for_30_seconds(aircraft, speeds):
         np.testing.assert_allclose(tr.airspeed, v, atol=1e-5)
 
 
+@pytest.mark.slow
 def test_turning_and_climbing_trims():
     """A level turn is an exact equilibrium: 10 s at 0.1 rad/s turn the course by 1 rad with
     constant bank. A steady climb is one only to first order (density falls with altitude),
@@ -287,6 +292,7 @@ NESC = {
 }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case", [4, 5, 6])
 def test_nesc_dropped_sphere_from_rest(shared_dir, case):
     """The NESC sphere dropped from rest (V_A = 0) with SixDofReference, matching earths.
@@ -332,6 +338,7 @@ def test_nesc_dropped_sphere_from_rest(shared_dir, case):
 # --- substitute attitude dynamics ------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_substitute_attitude_tends_to_point_mass():
     """First-order α, β, roll-rate lags: the trajectory converges to the point mass's as
     τ → 0, at first order in τ (the error ratio for τ = 0.1 vs 0.025 s is about 4)."""
@@ -431,6 +438,7 @@ def test_inertia_must_be_symmetric_positive_definite():
         )
 
 
+@pytest.mark.slow
 def test_saturation_table_range_flag_and_sideslip_singularity():
     """Commands beyond the limits are saturated; α beyond the F-16 tables is flagged;
     the sequential model stops with an event (not NaN) as β approaches 90°."""
@@ -485,6 +493,7 @@ def cuban_inputs():
     return tr, ja.controls.Schedule(ts, tr.inputs)
 
 
+@pytest.mark.slow
 def test_autopilot_flies_point_mass_manoeuvres(cuban_inputs):
     """The point-mass Half-Cuban Eight and vertical roll flown by SixDofSequential + Autopilot.
 
@@ -618,6 +627,7 @@ def test_f16_engine_thrust_tables_are_differentiable_leaves():
     assert float(g) > 1000.0
 
 
+@pytest.mark.slow
 def test_custom_adaptive_controller_with_jump_times_needs_no_dt0():
     seq = ja.SixDofSequential(AEROBATIC)
     y0 = seq.initial_state(position_n=(0.0, 0.0, -800.0), airspeed=80.0, alpha=0.05)

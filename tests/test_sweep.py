@@ -46,6 +46,7 @@ def _data_equal(a: xr.Dataset, b: xr.Dataset):
         np.testing.assert_array_equal(a[name].values, b[name].values, err_msg=name)
 
 
+@pytest.mark.slow
 def test_file_layout(written, sweep_case):
     """The result file opens with xarray, with everything the issue names along `sample`."""
     _, _, wind, kw = sweep_case
@@ -75,6 +76,7 @@ def test_parameters_are_the_distribution_samples(written, sweep_case):
         )
 
 
+@pytest.mark.slow
 def test_chunked_equals_one_shot(written, one_shot):
     """Chunks of 4 vs one chunk of 12: each sample depends only on (key, index).
 
@@ -90,6 +92,7 @@ def test_chunked_equals_one_shot(written, one_shot):
             np.testing.assert_allclose(a[name].values, b[name].values, rtol=1e-12, err_msg=name)
 
 
+@pytest.mark.slow
 def test_outcomes_match_a_direct_simulation(written, sweep_case):
     """Sample 5 flown by hand with `simulate` through `wind.field` gives the stored outcomes."""
     model, y0, wind, kw = sweep_case
@@ -172,6 +175,7 @@ def test_disk_full_keeps_finished_chunks(sweep_case, written, tmp_path, monkeypa
     _data_equal(resumed.dataset, written.dataset)
 
 
+@pytest.mark.slow
 def test_failed_flights_are_reported_per_element(sweep_case):
     """A step budget that only calm flights meet: the rough ones fail, flagged and NaN."""
     model, y0, _, kw = sweep_case
@@ -191,6 +195,7 @@ def test_failed_flights_are_reported_per_element(sweep_case):
     np.testing.assert_array_equal(r.failed_samples(), np.flatnonzero(~ok))
 
 
+@pytest.mark.slow
 def test_sensitivities_equal_finite_differences(sweep_case):
     """Forward-mode Jacobian through the solver vs finite differences on a direct simulation.
 
@@ -290,6 +295,7 @@ def _direct(sweep_case, kw, i, **options):
                        ts=kw["ts"], **options)  # fmt: skip
 
 
+@pytest.mark.slow
 def test_stepsize_controller_is_forwarded(sweep_case):
     """A PID controller with safety 0.8 (the README's advice for the F-16) reaches simulate.
 
@@ -320,6 +326,7 @@ def test_stepsize_controller_is_forwarded(sweep_case):
     assert not np.array_equal(steps, default_steps), (steps, default_steps)
 
 
+@pytest.mark.slow
 def test_fixed_step_sweep(sweep_case):
     """``ConstantStepSize`` with ``dt0 = 0.05`` s over 4 s: (t1 − t0)/dt0 = 80 steps each."""
     model, y0, wind, kw = sweep_case
@@ -329,6 +336,7 @@ def test_fixed_step_sweep(sweep_case):
     np.testing.assert_array_equal(r.dataset["num_steps"].values, [80] * kw["n"])
 
 
+@pytest.mark.slow
 def test_resume_refuses_other_simulate_options(sweep_case, tmp_path):
     """An interrupted sweep resumed with another controller or dt0 is refused, not mixed."""
     model, y0, wind, kw = sweep_case
@@ -364,6 +372,7 @@ def test_bad_simulate_options(sweep_case):
                  adjoint=diffrax.RecursiveCheckpointAdjoint(), **kw)  # fmt: skip
 
 
+@pytest.mark.slow
 def test_resume_refuses_a_run_begun_in_degrees(sweep_case, tmp_path):
     """A sweep interrupted before wind directions were sampled in radians (its manifest has no
     ``angle_unit``) is not resumed into a radian run: its chunks would mix the two units."""

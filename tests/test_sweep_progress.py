@@ -67,6 +67,7 @@ class _Clock:
 # Progress
 
 
+@pytest.mark.slow
 def test_without_a_terminal_plain_lines_follow_the_compiling_line(small, reference, capsys):
     """stderr captured (not a terminal): compiling, compiled, then one line per chunk here
     (each chunk is half of the sweep), no carriage returns; the result is unchanged."""

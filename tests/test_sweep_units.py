@@ -81,6 +81,7 @@ def _text(values) -> list[str]:
 # The file
 
 
+@pytest.mark.slow
 def test_every_variable_has_a_long_name_and_numeric_ones_units(ds):
     """Text variables (labels, unit tables) need no units; the two variables whose units
     differ along an axis name, in ``ancillary_variables``, the text variable that holds them."""
@@ -260,6 +261,7 @@ def _sample_2():
     return {k: v[0] for k, v in WIND.sample_parameters(jax.random.PRNGKey(3), 1, 2).items()}
 
 
+@pytest.mark.slow
 def test_component_sensitivities_equal_finite_differences(ds):
     """d outcome / d v_N and d v_E of sample 2 by the chain rule vs central differences of
     flights whose steady wind is (v_N ± h, v_E) and (v_N, v_E ± h), speed and direction
