@@ -7,6 +7,7 @@ from . import aircraft as aircraft
 from . import atmosphere as atmosphere
 from . import controls as controls
 from . import daveml as daveml
+from . import jsbsim as jsbsim
 from . import plotting as plotting
 from . import sampling as sampling
 from . import solvers as solvers

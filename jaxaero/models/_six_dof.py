@@ -241,6 +241,31 @@ class _SixDofCommon(AbstractModel):
         return self.aircraft.propulsion.initial_state(throttle)
 
 
+def sequential_derivative(model, state: SixDofState, tr, dcm_b_a, moment_b, omega_ob_b, engine):
+    """``d state/dt`` of the sequential 6-DoF equations (DESIGN.md §5) from one evaluation:
+    ``tr`` the translational part (``translational``), ``dcm_b_a`` body from aerodynamic
+    axes, ``moment_b`` about the c.g. (N m), ``omega_ob_b`` the body rate relative to local
+    NED, ``engine`` the engine state's rate (or None). Shared by every model on these
+    equations (``SixDofSequential``, ``jaxaero.jsbsim``'s)."""
+    dv, omega_y, omega_z = flight_path_rates(tr.accel_abar, state.airspeed)
+    omega_ob_a = rmatvec3(dcm_b_a, omega_ob_b)
+    pitch_gap = omega_ob_a[1] - omega_y
+    sin_beta, cos_beta = sincos(state.beta)
+    alpha_dot = pitch_gap / cos_beta
+    beta_dot = -(omega_ob_a[2] - omega_z)
+    omega_x = omega_ob_a[0] - sin_beta / cos_beta * pitch_gap
+    omega_o_abar = jnp.stack([omega_x, omega_y, omega_z])
+    return SixDofState(
+        position=model.earth.position_derivative(state.position, tr.velocity_o),
+        airspeed=dv,
+        q_o_abar=quat_derivative(state.q_o_abar, omega_o_abar, model.norm_gain),
+        alpha=alpha_dot,
+        beta=beta_dot,
+        body_rates=rotational_acceleration(model.aircraft, state.body_rates, moment_b),
+        engine=engine,
+    )
+
+
 class SixDofSequential(_SixDofCommon):
     """The sequential 6-DoF model with aerodynamic quaternions (DESIGN.md §5).
 
@@ -336,23 +361,10 @@ class SixDofSequential(_SixDofCommon):
     def vector_field(self, t, state: SixDofState, wind: AbstractWindField, controls):
         inputs, _, dcm_b_a, tr = self._evaluate(t, state, wind, controls)
         _, moment_b, omega_ob_b, _, _ = tr.aux
-        dv, omega_y, omega_z = flight_path_rates(tr.accel_abar, state.airspeed)
-        omega_ob_a = rmatvec3(dcm_b_a, omega_ob_b)
-        pitch_gap = omega_ob_a[1] - omega_y
-        sin_beta, cos_beta = sincos(state.beta)
-        alpha_dot = pitch_gap / cos_beta
-        beta_dot = -(omega_ob_a[2] - omega_z)
-        omega_x = omega_ob_a[0] - sin_beta / cos_beta * pitch_gap
-        omega_o_abar = jnp.stack([omega_x, omega_y, omega_z])
-        return SixDofState(
-            position=self.earth.position_derivative(state.position, tr.velocity_o),
-            airspeed=dv,
-            q_o_abar=quat_derivative(state.q_o_abar, omega_o_abar, self.norm_gain),
-            alpha=alpha_dot,
-            beta=beta_dot,
-            body_rates=rotational_acceleration(self.aircraft, state.body_rates, moment_b),
-            engine=_engine_rate(self.aircraft, state.engine, inputs.throttle),
-        )
+        return sequential_derivative(
+            self, state, tr, dcm_b_a, moment_b, omega_ob_b,
+            _engine_rate(self.aircraft, state.engine, inputs.throttle),
+        )  # fmt: skip
 
     def outputs(self, t, state, wind, controls) -> Outputs:
         inputs, dcm_o_abar, dcm_b_a, tr = self._evaluate(t, state, wind, controls)

@@ -1,0 +1,40 @@
+"""JSBSim aircraft files as jaxaero flight models (in flight; the first slice of issue 15).
+
+``load`` reads a JSBSim aircraft (``<fdm_config>``: metrics, mass balance, aerodynamics,
+static flight-control components) and returns a `JSBSimModel` that ``jaxaero.simulate``
+integrates, ``vmap`` batches and ``grad`` differentiates with respect to any number of
+the file (table values, gains, masses). Inputs are JSBSim's pilot-command properties.
+Not yet: propulsion, FCS components with a state (filters, actuators, kinematic,
+PID, integrators), ground reactions. Everything not supported is refused with the file,
+the element and its line.
+
+Example::
+
+    import jaxaero as ja
+
+    model = ja.jsbsim.load("tests/jsbsim_linear/aircraft/linear/linear.xml")
+    y0 = model.initial_state_from_jsbsim(
+        {"ic/h-sl-ft": 3300.0, "ic/vt-fps": 160.0, "ic/alpha-deg": 2.0, "ic/theta-deg": 0.0}
+    )
+    traj = ja.simulate(
+        model, y0, t1=5.0,
+        controls=ja.controls.ConstantInputs({"fcs/elevator-pos-rad": -0.02}),
+    )
+
+``aerodynamics`` gives the aerodynamics alone as a function of JSBSim properties (to check
+the function graph along a JSBSim flight).
+"""
+
+from ._aerodynamics import Aerodynamics as Aerodynamics
+from ._aerodynamics import aerodynamics as aerodynamics
+from ._aerodynamics import mass_properties_of as mass_properties
+from ._fcs import SUPPORTED_COMPONENTS as SUPPORTED_COMPONENTS
+from ._fcs import UNSUPPORTED_COMPONENTS as UNSUPPORTED_COMPONENTS
+from ._functions import SUPPORTED_OPERATORS as SUPPORTED_OPERATORS
+from ._functions import UNSUPPORTED_OPERATORS as UNSUPPORTED_OPERATORS
+from ._initial import read_reset as read_reset
+from ._model import PILOT_COMMANDS as PILOT_COMMANDS
+from ._model import STATE_PROPERTIES as STATE_PROPERTIES
+from ._model import JSBSimInputs as JSBSimInputs
+from ._model import JSBSimModel as JSBSimModel
+from ._model import load as load
