@@ -18,6 +18,7 @@ Semantics are JSBSim's (``FGFunction.cpp``, ``FGTable.cpp``):
 
 from __future__ import annotations
 
+import abc
 import math
 from collections.abc import Callable, Iterator
 
@@ -132,8 +133,9 @@ class Environment:
 class AbstractExpr(eqx.Module):
     """A node of a function tree: ``expr(env)`` evaluates it; ``reads()`` the properties."""
 
+    @abc.abstractmethod
     def __call__(self, env: Environment) -> Array:
-        raise NotImplementedError
+        """The node's value with the properties of ``env``."""
 
     def reads(self) -> Iterator[Property]:
         return iter(())
