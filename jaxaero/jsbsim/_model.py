@@ -213,9 +213,10 @@ class JSBSimModel(AbstractModel):
     ``Schedule(times, {...})`` or any ``(t, state) -> dict``. The aerodynamic functions see
     JSBSim's properties computed from the state and the wind (`state_properties`): rates
     relative to the air mass, ``position/h-sl-ft`` the geodetic height (JSBSim measures it
-    along the radius: about 0.1 ft higher at mid latitudes). The FCS has no state: its
-    static components are evaluated at each time from the inputs, where JSBSim uses the
-    last frame's air data for the same (a difference of one time step).
+    along the radius: about 0.1 ft higher at mid latitudes), and ``position/h-agl-ft`` the
+    same (the terrain at sea level, as ``simulate``'s default ``ground_altitude``). The FCS
+    has no state: its static components are evaluated at each time from the inputs, where
+    JSBSim uses the last frame's air data for the same (a difference of one time step).
     """
 
     aircraft: Aircraft
