@@ -2,8 +2,9 @@
 
 A flight log is host-side data (plain NumPy float64 arrays), read once from a file and then
 handed to identification (`jaxaero.identify`), which converts what it needs with
-``jnp.asarray``. Readers for CSV, Parquet, JSBSim CSV output and PX4 ULog files are the
-``FlightLog.from_*`` class methods (`jaxaero/io/_readers.py`, `jaxaero/io/_ulog.py`).
+``jnp.asarray``. Readers for CSV, Parquet, JSBSim CSV output, PX4 ULog and ArduPilot
+DataFlash files are the ``FlightLog.from_*`` class methods (`jaxaero/io/_readers.py`,
+`jaxaero/io/_ulog.py`, `jaxaero/io/_dataflash.py`).
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from ._dataflash import read_dataflash_as
 from ._readers import from_csv, from_dataframe, from_jsbsim_csv, from_parquet
 from ._signals import INPUTS, MEASUREMENTS, SIGNALS
 from ._simulated import trajectory_signals
@@ -362,6 +364,108 @@ class FlightLog:
             **kwargs,
         )
 
+    @classmethod
+    def from_dataflash(
+        cls,
+        path: Any,
+        *,
+        rate: float | None = None,
+        base_message: str | None = None,
+        surface_limits: Mapping[str, float] | None = None,
+        instance: int = 0,
+        max_gap_factor: float = 5.0,
+        **kwargs: Any,
+    ) -> FlightLog:
+        """Read an ArduPilot DataFlash ``.bin`` log (via `pymavlink`) into a `FlightLog`.
+
+        What it reads (the first message listed that the file has, for each signal; units
+        as ArduPilot documents them, or as the file's own FMTU/UNIT/MULT messages declare):
+
+        ======================  =========================================  ===============
+        signal                  message.field                              logged in
+        ======================  =========================================  ===============
+        time                    ``TimeUS`` of each message                 µs since boot
+        roll, pitch, yaw        ``ATT.Roll, Pitch, Yaw``                   deg (Yaw 0..360)
+        p, q, r                 ``IMU.GyrX, GyrY, GyrZ``, else             rad/s
+                                ``RATE.R, P, Y``                           deg/s
+        alpha, beta             ``AOA.AOA, SSA``                           deg
+        airspeed                ``ARSP.Airspeed × CTUN.E2T``               m/s
+        ax, ay, az              ``IMU.AccX, AccY, AccZ``                   m/s²
+        north, east, down       ``XKF1.PN, PE, PD``, else from             m
+                                ``POS.Lat, Lng, Alt`` (see below)          deg, deg, m
+        v_north, v_east,        ``XKF1.VN, VE, VD``, else                  m/s
+        v_down                  ``GPS.Spd·cos(GCrs), Spd·sin(GCrs), VZ``   m/s, deg, m/s
+        altitude                ``POS.Alt``, else ``GPS.Alt``, else        m
+                                ``BARO.Alt``
+        throttle                ``AETR.Thr / 100``                         % (−100..100)
+        aileron, elevator,      ``−limit · AETR.Ail, Elev, Rudd / 4500``   ±4500 = full
+        rudder                  (only with `surface_limits`)
+        ======================  =========================================  ===============
+
+        Everything becomes SI (rad, rad/s, m, m/s, m/s², s since boot); ``roll`` and
+        ``yaw`` are wrapped to (−π, π]. Format-scaled fields (``c``/``C``/``e``/``E`` ×100,
+        ``L`` ×10⁷, e.g. ``GPS.Alt`` in cm) are scaled as pymavlink does. Conventions:
+        body axes FRD and NED, as jaxaero's. ``ATT`` is the AHRS attitude; ``IMU`` the raw
+        gyro and accelerometer (specific force) of sensor `instance`; ``AOA``/``SSA`` are
+        the AHRS's estimates from airspeed, wind and ground velocity (not a vane).
+        ``ARSP.Airspeed`` is equivalent airspeed: it is multiplied by ArduPlane's
+        ``CTUN.E2T`` (EAS-to-TAS ratio, interpolated onto the ARSP samples) to give true
+        airspeed, and read as logged (``metadata["messages"]["airspeed"]`` says so) where
+        the log has no ``CTUN.E2T``. Without ``XKF1``, ``north, east, down`` are
+        ``POS``'s latitude, longitude and altitude relative to its first sample, on the
+        tangent plane there (WGS84 meridian and prime-vertical radii; about 1 m off at
+        2.5 km from it), with that origin in ``metadata["origin"]``. ``POS.Alt`` and
+        ``GPS.Alt`` are above mean sea level; ``BARO.Alt`` (the last resort) is above the
+        ground at the barometer's calibration. ``AETR`` (ArduPlane's pre-mixer outputs)
+        is read for the surfaces only with `surface_limits` (rad at full command):
+        ArduPilot's positive aileron, elevator and rudder commands are roll right, pitch
+        up and yaw right (right aileron, elevator trailing edge up and rudder trailing edge
+        right: all negative in jaxaero's convention), so ``surface = −limit · command /
+        4500``. ``RCOU`` (servo PWM, which depends on each output's ``SERVOn_FUNCTION`` and
+        its limits) is not read. A message missing from the log leaves its signals out.
+
+        The time base is the ``TimeUS`` of `base_message` (default ``ATT``, else the first
+        message read) or, with `rate` (Hz), a uniform grid from the first to the last
+        sample of any message read. Every other message is interpolated onto it as
+        `FlightLog.resample` does (never across a NaN, nor across an interval longer than
+        `max_gap_factor` × that message's median interval); base times outside a
+        message's own span are masked for its signals. Repeated stamps within a message
+        keep the first sample.
+
+        **Arguments:**
+
+        - `path`: the ``.bin`` file.
+        - `rate`, `base_message`: the time base, as above.
+        - `surface_limits`: dict ``{"elevator": rad, "aileron": rad, "rudder": rad}``, the
+          deflection at full command of each surface to read.
+        - `instance`: the instance of each multi-instance message to read (``IMU.I``,
+          ``GPS.I``, ``BARO.I``, ``ARSP.I``, ``XKF1.C``, or the field the file's FMTU marks).
+        - `name`, `metadata`, `nan_policy`: as for `FlightLog` (name defaults to the stem).
+
+        **Returns:** the `FlightLog`; ``metadata["messages"]`` says which message and field
+        each signal came from, ``metadata["units"]`` the unit each was logged in,
+        ``metadata["params"]`` the log's parameters (``PARM``), ``metadata["complete"]``
+        whether the whole file was read.
+
+        A missing file is a `FileNotFoundError`, a file that is no DataFlash ``.bin`` log
+        (it does not start with an FMT message: bytes A3 95 80) or holds none of the
+        messages read a one-line `ValueError`, both naming the file. A file cut short (it
+        ends in the middle of a message) or with corrupt data is read as far as it goes,
+        and a signal with no usable sample on the time base is kept (all masked), each
+        with a `FlightLogWarning` naming the file. Needs pymavlink (``pip install
+        "jaxaero[dataflash]"``).
+        """
+        return read_dataflash_as(
+            cls,
+            path,
+            rate=rate,
+            base_message=base_message,
+            surface_limits=surface_limits,
+            instance=instance,
+            max_gap_factor=max_gap_factor,
+            **kwargs,
+        )
+
     # --- access -------------------------------------------------------------------------
 
     @property
@@ -684,3 +788,9 @@ class FlightLog:
 def read_ulog(path: Any, **kwargs: Any) -> FlightLog:
     """Read a PX4 ULog file into a `FlightLog`: the same as `FlightLog.from_ulog` (see there)."""
     return FlightLog.from_ulog(path, **kwargs)
+
+
+def read_dataflash(path: Any, **kwargs: Any) -> FlightLog:
+    """Read an ArduPilot DataFlash ``.bin`` log into a `FlightLog`: the same as
+    `FlightLog.from_dataflash` (see there)."""
+    return FlightLog.from_dataflash(path, **kwargs)
