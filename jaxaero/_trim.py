@@ -291,6 +291,7 @@ def _solve(
     solver = optx.LevenbergMarquardt(rtol=1e-12, atol=1e-12)
     sol = optx.least_squares(lambda x, _: point(x)[0], solver, x0, max_steps=max_steps, throw=False)
     residual, (state, inputs, values) = point(sol.value)
+    state = model.trim_state(t0, state, inputs, wind)
     out = model.outputs(t0, state, wind, lambda t, y: inputs)
     aero = model.aircraft.aero
     in_range = out.aero_in_range

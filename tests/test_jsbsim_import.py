@@ -386,13 +386,13 @@ def _line_of(path, pattern):
 
 
 def test_unsupported_component_of_a_shipped_aircraft_is_named(quiet):
-    """The Shuttle's elevator lag filter is refused with its element, name and line."""
-    path = SHIPPED / "aircraft" / "Shuttle" / "Shuttle.xml"
+    """The c172x's heading sensor is refused with its element, name and line."""
+    path = SHIPPED / "aircraft" / "c172x" / "c172x.xml"
     with pytest.raises(ValueError) as info:
-        ja.jsbsim.load("Shuttle")
+        ja.jsbsim.load("c172x", without_propulsion=True, alphadot="zero")
     message = str(info.value)
-    line = _line_of(path, r"<lag_filter")
-    assert f"{str(path)!r}, line {line}, <lag_filter>" in message
+    line = _line_of(path, r"<sensor")
+    assert f"{str(path)!r}, line {line}, <sensor>" in message
     assert "not supported yet" in message and "\n" not in message
 
 
@@ -424,10 +424,10 @@ AERO = "  <aerodynamics>\n"
     [
         (
             '  <flight_control name="x"><channel name="c">\n'
-            '    <lag_filter name="f"><input>fcs/elevator-cmd-norm</input><c1>1</c1>'
-            "</lag_filter>\n  </channel></flight_control>\n",
-            "lag_filter",
-            "has a state and is not supported yet",
+            '    <sensor name="f"><input>fcs/elevator-cmd-norm</input><lag>1</lag>'
+            "</sensor>\n  </channel></flight_control>\n",
+            "sensor",
+            "is not supported yet",
         ),
         (
             '  <flight_control name="x"><channel name="c">\n'

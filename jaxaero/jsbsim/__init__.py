@@ -1,12 +1,15 @@
-"""JSBSim aircraft files as jaxaero flight models (in flight; the first slice of issue 15).
+"""JSBSim aircraft files as jaxaero flight models (in flight; issue 15).
 
 ``load`` reads a JSBSim aircraft (``<fdm_config>``: metrics, mass balance, aerodynamics,
-static flight-control components) and returns a `JSBSimModel` that ``jaxaero.simulate``
+flight-control components) and returns a `JSBSimModel` that ``jaxaero.simulate``
 integrates, ``vmap`` batches and ``grad`` differentiates with respect to any number of
 the file (table values, gains, masses). Inputs are JSBSim's pilot-command properties.
-Not yet: propulsion, FCS components with a state (filters, actuators, kinematic,
-PID, integrators), ground reactions. Everything not supported is refused with the file,
-the element and its line.
+FCS components: the static ones and, in continuous time with their states in the model's
+state (``state.engine["fcs"]``), filters, integrators, PIDs (``kd`` on ``<pvdot>``),
+actuators and kinematic transitions (`SUPPORTED_COMPONENTS`; see `DynamicComponent`).
+Not yet: propulsion, sensors and the other components of `UNSUPPORTED_COMPONENTS`,
+ground reactions. Everything not supported is refused with the file, the element and its
+line.
 
 Example::
 
@@ -29,7 +32,9 @@ from ._aerodynamics import Aerodynamics as Aerodynamics
 from ._aerodynamics import aerodynamics as aerodynamics
 from ._aerodynamics import mass_properties_of as mass_properties
 from ._fcs import SUPPORTED_COMPONENTS as SUPPORTED_COMPONENTS
+from ._fcs import TRACKING_GAIN as TRACKING_GAIN
 from ._fcs import UNSUPPORTED_COMPONENTS as UNSUPPORTED_COMPONENTS
+from ._fcs import DynamicComponent as DynamicComponent
 from ._functions import SUPPORTED_OPERATORS as SUPPORTED_OPERATORS
 from ._functions import UNSUPPORTED_OPERATORS as UNSUPPORTED_OPERATORS
 from ._initial import read_reset as read_reset

@@ -410,9 +410,10 @@ def check_graph(definitions: dict, available: set, reads: Callable, unknown: Cal
             raise unknown(via)
         if state.get(name) == 1:
             raise ValueError(
-                f"{via.where}: reading {name!r} here closes a loop of static components or "
-                "functions (an algebraic loop); JSBSim would use last frame's value, which "
-                "jaxaero does not model yet."
+                f"{via.where}: reading {name!r} here closes a loop of components or functions "
+                "whose values read each other at once (an algebraic loop: a component with a "
+                "state breaks one only if its value does not feed its input through); JSBSim "
+                "would use last frame's value, which jaxaero does not model yet."
             )
         state[name] = 1
         for prop in reads(definitions[name]):

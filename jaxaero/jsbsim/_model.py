@@ -1,4 +1,4 @@
-"""The flight model of a JSBSim aircraft: its aerodynamics, static FCS and mass balance on
+"""The flight model of a JSBSim aircraft: its aerodynamics, FCS and mass balance on
 jaxaero's sequential 6-DoF equations.
 
 Per evaluation, as JSBSim orders it: the flight state gives JSBSim's air-data properties
@@ -48,6 +48,7 @@ from ..models._base import (
     translational,
 )
 from ..models._six_dof import sequential_derivative
+from ..wind import Calm
 from ..wind._kinematics import aerodynamic_rates
 from ._aerodynamics import (
     G_FT,
@@ -57,6 +58,7 @@ from ._aerodynamics import (
     mass_properties,
     metrics_properties,
 )
+from ._fcs import TRACKING_GAIN, DynamicComponent
 from ._functions import Environment, check_graph
 from ._initial import initial_keywords
 from ._parse import Parsed, aircraft_file, parse
@@ -189,6 +191,16 @@ def _inputs_and_aliases(p: Parsed, definitions: dict, reads: dict):
     return inputs, aliases
 
 
+class _Reads:
+    """A pseudo-definition for `check_graph`: the reads of a component's rate."""
+
+    def __init__(self, props: tuple):
+        self.props = props
+
+    def reads(self):
+        return iter(self.props)
+
+
 def _fcs_definitions(p: Parsed) -> dict:
     out: dict = dict(p.fcs_functions)
     for c in p.components:
@@ -214,9 +226,28 @@ class JSBSimModel(AbstractModel):
     JSBSim's properties computed from the state and the wind (`state_properties`): rates
     relative to the air mass, ``position/h-sl-ft`` the geodetic height (JSBSim measures it
     along the radius: about 0.1 ft higher at mid latitudes), and ``position/h-agl-ft`` the
-    same (the terrain at sea level, as ``simulate``'s default ``ground_altitude``). The FCS
-    has no state: its static components are evaluated at each time from the inputs, where
-    JSBSim uses the last frame's air data for the same (a difference of one time step).
+    same (the terrain at sea level, as ``simulate``'s default ``ground_altitude``). The
+    static FCS components are evaluated at each time from the inputs, where JSBSim uses the
+    last frame's air data for the same (a difference of one time step).
+
+    **FCS states.** Components with a state (filters, integrators, PIDs, actuators with a
+    lag, rate limit or hysteresis, kinematic transitions: `DynamicComponent`, equations in
+    ``jaxaero.jsbsim._fcs``) are integrated in continuous time with the flight. Their
+    states are in the state's extra slot: ``state.engine == {"fcs": {property: x}}``, one
+    1-D array per component (keyed by the property its name defines, e.g.
+    ``"fcs/elevator-actuator"``; a second-order filter has 2 numbers, an actuator one per
+    lag, rate limit and hysteresis, the others 1); ``engine`` is None for an aircraft
+    without them. Other keys of that dict are left for engine states. ``dynamic`` lists
+    the components. ``initial_state`` and ``initial_state_from_jsbsim`` put them at rest
+    for the default inputs (calm air, t = 0); `fcs_at_rest` for any inputs, wind and time
+    (integrals kept). JSBSim instead starts filters, integrals and kinematic transitions at
+    0 and actuators at their first input, which is the same for zero commands. The
+    outputs of every component are properties other components and the aerodynamics
+    read, and are reported in ``JSBSimInputs.fcs``. Trim (``jaxaero.trim``) solves with
+    the FCS at rest for the trial inputs, and its ``result.state`` has the FCS at rest for
+    the trimmed inputs (`trim_state`). Where a
+    loop of properties runs through filters (``rest_loop`` names it), there is no
+    one-pass rest: the states start at 0 and `fcs_at_rest` and trim are refused.
     """
 
     aircraft: Aircraft
@@ -227,6 +258,7 @@ class JSBSimModel(AbstractModel):
     name: str = eqx.field(static=True)
     file: str = eqx.field(static=True)
     alphadot: str = eqx.field(static=True)
+    rest_loop: str = eqx.field(static=True, default="")
     norm_gain: float = 1.0
     max_sideslip: float = 1.3962634015954636  # 80°
     min_airspeed: float = 1.0
@@ -297,8 +329,44 @@ class JSBSimModel(AbstractModel):
         return props
 
     # -- dynamics -----------------------------------------------------------------------
-    def _evaluate(self, t, state: SixDofState, wind, controls):
+    @property
+    def dynamic(self) -> tuple:
+        """``(property, component)`` of each FCS component with a state, by property."""
+        return tuple(
+            sorted(
+                (k, c)
+                for k, c in self.aircraft.aero.fcs.items()
+                if isinstance(c, DynamicComponent) and c.size > 0
+            )
+        )
+
+    def _fcs_given(self, state: SixDofState, rest: bool) -> dict:
+        """The FCS states as environment values (``rest``: only the integrals)."""
+        dynamic = self.dynamic
+        if not dynamic:
+            return {}
+        states = self._check_fcs_states(state)
+        return {c.key: states[k] for k, c in dynamic if not rest or c.integrating}
+
+    def _check_fcs_states(self, state: SixDofState) -> dict:
+        """``state.engine["fcs"]``, refused unless it holds this model's FCS states."""
+        held = state.engine.get("fcs") if isinstance(state.engine, dict) else None
+        want = {k: (c.size,) for k, c in self.dynamic}
+        have = None if held is None else {k: jnp.shape(v) for k, v in held.items()}
+        if have != want:
+            raise ValueError(
+                f"{self.file!r}: the state must hold the FCS states in state.engine['fcs'] "
+                f"({want}); it holds {have}. Build it with initial_state(...) or "
+                "initial_state_from_jsbsim(...)."
+            )
+        return held
+
+    def _evaluate(self, t, state: SixDofState, wind, controls, rest: bool = False):
+        """One evaluation; the last element of ``tr.aux`` is the FCS states' rates, or with
+        ``rest`` (the FCS states other than integrals left out, i.e. at rest), their rest
+        values."""
         commands = self._commands(controls(t, state))
+        given = self._fcs_given(state, rest)
         dcm_o_abar = dcm_from_quat_normalized(state.q_o_abar)
         dcm_b_a = dcm_b_abar(state.alpha, state.beta)
         dcm_b_o = matmul3_nt(dcm_b_a, dcm_o_abar)
@@ -313,12 +381,17 @@ class JSBSimModel(AbstractModel):
             props = self.state_properties(
                 state.alpha, state.beta, ctx, rates_a, omega_eb_b, dcm_b_o.T, q_o_b
             )
-            env = Environment({**props, **commands}, definitions)
+            env = Environment({**props, **commands, **given}, definitions)
             force_lbf, moment_lbfft = aero.evaluate(env)
             force_b = force_lbf * LBF
             moment_b = moment_lbfft * (LBF * FT)
             fcs = {k: env.get(k) for k in aero.fcs}
-            aux = (force_b, moment_b, omega_ob_b, rates_a, JSBSimInputs(commands, fcs))
+            if rest:
+                extra = {k: c.rest_state(env, given.get(c.key)) for k, c in self.dynamic}
+            else:
+                extra = {k: c.derivative(given[c.key], env) for k, c in self.dynamic}
+            applied = JSBSimInputs(commands, fcs)
+            aux = (force_b, moment_b, omega_ob_b, rates_a, applied, extra)
             return rmatvec3(dcm_b_a, force_b), aux
 
         tr = translational(
@@ -328,12 +401,13 @@ class JSBSimModel(AbstractModel):
 
     def vector_field(self, t, state: SixDofState, wind, controls) -> SixDofState:
         dcm_b_a, _, tr = self._evaluate(t, state, wind, controls)
-        _, moment_b, omega_ob_b, _, _ = tr.aux
-        return sequential_derivative(self, state, tr, dcm_b_a, moment_b, omega_ob_b, None)
+        _, moment_b, omega_ob_b, _, _, rates = tr.aux
+        extra = {"fcs": rates} if self.dynamic else None
+        return sequential_derivative(self, state, tr, dcm_b_a, moment_b, omega_ob_b, extra)
 
     def outputs(self, t, state: SixDofState, wind, controls) -> Outputs:
         _, q_o_b, tr = self._evaluate(t, state, wind, controls)
-        force_b, _, _, rates_a, applied = tr.aux
+        force_b, _, _, rates_a, applied, _ = tr.aux
         return model_outputs(
             self,
             tr,
@@ -352,10 +426,48 @@ class JSBSimModel(AbstractModel):
         )
 
     def state_from(self, condition: InitialCondition) -> SixDofState:
+        """The state at ``condition``; the FCS states at rest for the default inputs (calm
+        air, t = 0; at 0 where the FCS has a loop through filters, see `fcs_at_rest`)."""
         c = condition
-        return SixDofState(c.position, c.airspeed, c.q_o_abar, c.alpha, c.beta, c.omega_ib_b)
+        state = SixDofState(c.position, c.airspeed, c.q_o_abar, c.alpha, c.beta, c.omega_ib_b)
+        if not self.dynamic:
+            return state
+        zeros = {k: jnp.zeros((comp.size,), c.airspeed.dtype) for k, comp in self.dynamic}
+        state = dataclasses.replace(state, engine={"fcs": zeros})
+        if self.rest_loop:
+            return state
+        return self.fcs_at_rest(state, {})
+
+    def fcs_at_rest(self, state: SixDofState, controls, wind=None, t=0.0) -> SixDofState:
+        """``state`` with its FCS states at rest (their rates 0) for ``controls`` (a dict of
+        inputs, a `JSBSimInputs` or ``(t, state) -> dict``) at time ``t`` in ``wind``
+        (default calm air): filters and actuators at their steady state for their input,
+        kinematic transitions at their target; the integrals of ``pid`` and ``integrator``
+        are kept as they are in ``state`` (they have no rest). Exact for feed-forward
+        chains of components (evaluated at rest one after another); refused where a loop
+        of properties runs through filters (``rest_loop``)."""
+        if not self.dynamic:
+            return state
+        if self.rest_loop:
+            raise ValueError(
+                f"{self.rest_loop}: a loop of FCS properties runs through components with a "
+                "state, so their rest is not one evaluation; jaxaero.jsbsim cannot put this "
+                "FCS at rest (give its states in state.engine['fcs'])."
+            )
+        if not callable(controls):
+            given = controls
+
+            def controls(t, y):
+                return given
+
+        wind = Calm() if wind is None else wind
+        _, _, tr = self._evaluate(t, state, wind, controls, rest=True)
+        states = {k: jnp.asarray(v, state.airspeed.dtype) for k, v in tr.aux[-1].items()}
+        return dataclasses.replace(state, engine={"fcs": states})
 
     def check_state(self, state: SixDofState) -> SixDofState:
+        if self.dynamic:
+            self._check_fcs_states(state)
         q = check_unit_quaternion(state.q_o_abar, "q_o_abar")
         v = check_airspeed(state.airspeed, self.min_airspeed, type(self).__name__)
         b = eqx.error_if(
@@ -392,12 +504,19 @@ class JSBSimModel(AbstractModel):
     def trim_inputs(self, values) -> dict:
         return {n: values[n] for n in self.trim_unknowns()}
 
+    def trim_state(self, t, state, inputs, wind) -> SixDofState:
+        """``state`` with the FCS at rest for the trimmed ``inputs`` (`fcs_at_rest`;
+        integrals as they are): ``jaxaero.trim``'s ``result.state`` is ready to fly."""
+        return self.fcs_at_rest(state, inputs, wind, t)
+
     def trim_residual(self, t, state, inputs, wind, turn_rate):
+        """The steady-flight residual with the FCS at rest for ``inputs`` (`trim_state`)."""
+        state = self.trim_state(t, state, inputs, wind)
         d = self.vector_field(t, state, wind, lambda t, y: inputs)
         return jnp.concatenate([jnp.stack([d.airspeed, d.alpha, d.beta]), d.body_rates])
 
     # -- JSBSim initial conditions -------------------------------------------------------
-    def initial_state_from_jsbsim(self, ic, *, wind=None) -> SixDofState:
+    def initial_state_from_jsbsim(self, ic, *, wind=None, controls=None) -> SixDofState:
         """The state at a JSBSim initial condition: a dict of ``ic/`` properties, or the
         path of a JSBSim initialisation file (``reset00.xml``; see `read_reset`).
 
@@ -411,8 +530,16 @@ class JSBSimModel(AbstractModel):
         when φ = β = 0 (then θ = α + γ). Rates: ``ic/p-rad_sec``, ``ic/q-rad_sec``,
         ``ic/r-rad_sec`` (body rates relative to the Earth, as JSBSim's). Any other
         property is refused by name.
+
+        The FCS states are at rest (`fcs_at_rest`) for ``controls`` (default: the default
+        inputs) in ``wind``. JSBSim itself starts its filters, integrators and kinematic
+        transitions at 0 and its actuators at their first input (``run_ic``); for zero
+        commands the two agree.
         """
-        return self.initial_state(**initial_keywords(self, ic), wind=wind)
+        state = self.initial_state(**initial_keywords(self, ic), wind=wind)
+        if self.dynamic and not self.rest_loop and (controls is not None or wind is not None):
+            state = self.fcs_at_rest(state, {} if controls is None else controls, wind)
+        return state
 
 
 def _refuse_engines(p: Parsed, without_propulsion: bool) -> None:
@@ -432,6 +559,7 @@ def load(
     atmosphere=None,
     alphadot: str = "refuse",
     without_propulsion: bool = False,
+    tracking_gain: float = TRACKING_GAIN,
 ) -> JSBSimModel:
     """A JSBSim aircraft as a jaxaero flight model (`JSBSimModel`), in flight only.
 
@@ -448,13 +576,24 @@ def load(
       they are 0, i.e. the terms that use them are dropped.
     - ``without_propulsion``: an aircraft with ``<engine>``s is refused unless this is
       true; then it flies with no thrust (its tanks still weigh their initial contents).
+    - ``tracking_gain`` (1/s, default ``TRACKING_GAIN`` = 100): the gain ``k`` with which
+      rate-limited actuators, kinematic transitions and hysteresis follow their target in
+      continuous time (``x' = clip(k (v - x), -rate, rate)``; JSBSim limits per frame).
+      Within ``rate/k`` of the target the motion is an exponential approach of time
+      constant ``1/k`` instead of JSBSim's one-frame stop; a larger ``k`` is closer to
+      JSBSim and bounds an explicit solver's step to about ``3/k``.
 
     Read: metrics, mass balance (empty weight, c.g., inertia with products, point masses,
     tanks at their contents), aerodynamics (every axis, the function operators of
-    ``SUPPORTED_OPERATORS``) and the static FCS components of ``SUPPORTED_COMPONENTS``
-    (systems named by ``file=`` are read from the aircraft's ``Systems`` folder or
-    ``<root>/systems``). Ground reactions are not read: in flight only. Everything else is
-    refused with a one-line ``ValueError`` naming the file, the element and its line.
+    ``SUPPORTED_OPERATORS``) and the FCS components of ``SUPPORTED_COMPONENTS``: static
+    ones, and in continuous time with their states in the model's state, ``lag_filter``,
+    ``lead_lag_filter``, ``washout_filter``, ``second_order_filter``, ``integrator``
+    (with ``<trigger>``), ``pid`` (``kd`` only with ``<pvdot>``), ``actuator`` (lag, rate
+    limits, deadband, hysteresis, bias, clip) and ``kinematic`` (see `JSBSimModel`).
+    Systems named by ``file=`` are read from the aircraft's ``Systems`` folder or
+    ``<root>/systems``. Ground reactions are not read: in flight only. Everything else
+    (sensors, ``<delay>``, ...) is refused with a one-line ``ValueError`` naming the file,
+    the element and its line.
     """
     if alphadot not in ("refuse", "zero"):
         raise ValueError(f"load: alphadot must be 'refuse' or 'zero'; got {alphadot!r}.")
@@ -463,6 +602,13 @@ def load(
     _refuse_engines(p, without_propulsion)
     weight, cg, inertia = mass_properties(p)
     aero = build_aerodynamics(p, cg)
+    if not tracking_gain > 0:
+        raise ValueError(f"load: tracking_gain must be positive (1/s); got {tracking_gain}.")
+    gain = jnp.asarray(float(tracking_gain))
+    p.components = [
+        dataclasses.replace(c, tracking_gain=gain) if isinstance(c, DynamicComponent) else c
+        for c in p.components
+    ]
     fcs = _fcs_definitions(p)
     definitions = {**aero.functions, **fcs}
     reads = external_reads(definitions)
@@ -486,7 +632,27 @@ def load(
             "or component of the aircraft."
         )
 
-    check_graph(definitions, available, lambda d: d.reads(), unknown)
+    # Loops are checked on what each value reads given the FCS states (a component with a
+    # state breaks a loop unless it feeds its input through); every rate's reads must be
+    # known too. At rest (no states), a loop through filters has no one-pass evaluation.
+    rates = {
+        f"{c.name} (its rate)": _Reads(tuple(c.reads()))
+        for c in fcs.values()
+        if isinstance(c, DynamicComponent)
+    }
+
+    def given_state(d):
+        return d.output_reads() if isinstance(d, DynamicComponent) else d.reads()
+
+    def at_rest(d):
+        return d.rest_reads() if isinstance(d, DynamicComponent) else d.reads()
+
+    check_graph({**definitions, **rates}, available, given_state, unknown)
+    rest_loop = ""
+    try:
+        check_graph(definitions, available, at_rest, unknown)
+    except ValueError as e:
+        rest_loop = str(e).split(": reading")[0]
     earth, atmosphere = default_earth_atmosphere(earth, atmosphere)
     aero = dataclasses.replace(aero, fcs=fcs, neutral=tuple(sorted(inputs.items())))
     m = p.metrics
@@ -507,4 +673,5 @@ def load(
         name=p.name,
         file=str(Path(p.file)),
         alphadot=alphadot,
+        rest_loop=rest_loop,
     )

@@ -206,6 +206,13 @@ class AbstractModel(eqx.Module):
         """State-derivative residuals that vanish in a steady turn at ``turn_rate`` (rad/s
         about the local vertical); one entry per equation."""
 
+    def trim_state(self, t: Scalar, state: Any, inputs: Any, wind) -> Any:
+        """Trim support: the state ``trim`` returns for a state built by ``initial_state``
+        at the trim point and the trimmed ``inputs``: the state itself, unless the model
+        has states of its own that depend on the inputs (e.g. the FCS filters of a
+        ``jaxaero.jsbsim`` model, put at rest for them)."""
+        return state
+
     def event(self):
         """``cond(t, state) -> float``, positive in the model's valid domain, whose fall
         through zero stops the integration at a singularity (``diffrax.RESULTS
