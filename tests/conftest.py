@@ -1,4 +1,5 @@
-"""Test configuration: float64 for the tests only (the library never changes JAX's config)."""
+"""Test configuration: float64, XLA's compile options and the compilation cache, for the
+tests only (the library never changes JAX's config)."""
 
 import ctypes
 import gc
@@ -6,16 +7,32 @@ import os
 import sys
 from pathlib import Path
 
-import jax
-import pytest
+# XLA's CPU compiler with its classic (non-"fusion emitter") code generation: the suite is
+# mostly compilation (54 % of its worker time, measured with a per-compile log over the
+# whole suite), and this halves the compile time of a 6-DoF flight (7.9 -> 4.2 s for one
+# F-16 flight) with the same run time (256 vmapped 20-s F-16 flights: 0.44 vs 0.41 s);
+# tests/test_point_mass.py alone: 112 -> 73 s. ``JAXAERO_TEST_XLA_DEFAULTS=1`` keeps XLA's
+# defaults. Set before JAX starts its CPU backend (on first use, after this file).
+_FAST_COMPILE = "--xla_cpu_use_fusion_emitters=false"
+if os.environ.get("JAXAERO_TEST_XLA_DEFAULTS") != "1" and _FAST_COMPILE.split("=")[0] not in (
+    os.environ.get("XLA_FLAGS", "")
+):
+    os.environ["XLA_FLAGS"] = (os.environ.get("XLA_FLAGS", "") + " " + _FAST_COMPILE).strip()
+
+import jax  # noqa: E402
+import pytest  # noqa: E402
 
 jax.config.update("jax_enable_x64", True)
 
-# Share compiled code between test runs (and CI runs on the same machine): JAX's persistent
-# compilation cache, outside the checkout so that fresh clones reuse it.
+# Share compiled code between tests, test runs and CI runs on the same machine: JAX's
+# persistent compilation cache, outside the checkout so that fresh clones reuse it. Every
+# program is written, however quick to compile: after `_release` below, the tests compile
+# the same small eager operations again and again (13 070 compiles under 0.5 s, 447 s of
+# the suite's worker time repeating ones compiled before), and a read is faster than any
+# compile. (Programs with host callbacks, e.g. ``eqx.error_if``, are never cached by JAX.)
 _cache = os.environ.get("JAXAERO_TEST_CACHE", str(Path.home() / ".cache" / "jaxaero" / "jax"))
 jax.config.update("jax_compilation_cache_dir", _cache)
-jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.5)
+jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
 
 
 def _status_gb(field: str) -> float:
