@@ -23,6 +23,7 @@ from ._options import DEFAULT_ADJOINT, DEFAULT_SOLVER, check_options, replace_de
 from ._output import output_error, setup
 from ._residuals import check_initial_states
 from ._result import IdentificationResult
+from ._sensors import sensor_names
 
 METHODS = ("output_error", "equation_error")
 
@@ -54,6 +55,7 @@ def identify(
     wind: AbstractWindField | None = None,
     estimate_wind: bool = False,
     estimate_initial_state: bool = False,
+    sensor_errors: dict[str, Sequence[str]] | None = None,
     solver: optx.AbstractGaussNewton | optax.GradientTransformation = DEFAULT_SOLVER,
     adjoint: diffrax.AbstractAdjoint = DEFAULT_ADJOINT,
     max_iterations: int = 100,
@@ -125,6 +127,19 @@ def identify(
       logs) of the initial airspeed, α, β, p, q, r (if the model takes body rates), roll,
       pitch and yaw (SI) — advisable with noisy logs, whose first sample is not the true
       state.
+    - ``sensor_errors`` (output error): a dict fitted signal → error kinds among
+      ``"bias"``, ``"scale"``, ``"delay"``, e.g. ``{"alpha": ("bias", "scale"),
+      "q": ("bias",), "beta": ("delay",)}``, for data compatibility: the signal is
+      modelled as measured by ``y_meas(t) = (1 + scale) · y_model(t − delay) + bias``,
+      bias in the signal's SI unit, scale a fraction (0.05: reads 5 % high), delay in s,
+      all starting from 0 (or ``initial``, keys ``"alpha.bias"`` etc.), fitted jointly
+      with ``params``, one set shared by all logs. The delayed output is a cubic Hermite
+      interpolation of the simulated samples at ``t − delay``, the first value before
+      the first sample; the delay is not constrained to be positive. A bias or scale of
+      a signal the initial state is built from also corrects its logged initial value,
+      ``(y_meas(t0) − bias)/(1 + scale)``. Their estimates are in the result's
+      ``sensor_errors`` (``(signal, kind) → value``) and, named ``"alpha.bias"``, in
+      ``values``, ``stderr`` and the report. An unknown signal or kind is refused.
     - ``solver``: an ``optimistix`` least-squares solver of the Gauss–Newton family
       (default ``optx.LevenbergMarquardt(rtol=1e-4, atol=1e-4)``; ``optx.GaussNewton``,
       ``optx.Dogleg``), whose tolerances apply to the parameters normalised by their
@@ -211,6 +226,11 @@ def identify(
     layout = layout_of(model, params, logs, estimate_wind, estimate_initial_state)
     dtype = jnp.result_type(float) if dtype is None else dtype
 
+    if sensor_errors and method != "output_error":
+        raise ValueError(
+            "identify(sensor_errors=...) needs method='output_error' (the sensor model is "
+            f"applied to the simulated outputs); got method={method!r}."
+        )
     if method == "equation_error":
         check_log_lengths(logs, model, None, len(layout.names))
         return equation_error_result(model, logs, layout, start_values(model, layout, None), wind)
@@ -219,6 +239,8 @@ def identify(
     signals = check_signals(
         logs, default_signals(logs, provided) if signals is None else signals, model, provided
     )
+    sensors = sensor_names(sensor_errors, signals)
+    layout = layout._replace(extra=layout.extra + sensors, names=layout.names + sensors)
     check_log_lengths(logs, model, signals, len(layout.names))
     check_first_samples(logs, model, signals)
     if initial == "equation_error":
@@ -247,6 +269,7 @@ def identify(
         max_steps,
         None if dt0 is None else float(dt0),
         dtype,
+        sensors=tuple(sensors),
     )
     labels = [_label(log, k) for k, log in enumerate(logs)]
     check_initial_states(data, labels)

@@ -35,12 +35,26 @@ from ._data import ANGLES, MAD_TO_SIGMA, IdentificationWarning, log_data
 from ._layout import Layout
 from ._params import INITIAL_STATE_SCALES, WIND_NAMES, extra_scale, plan, scale_of
 from ._result import IdentificationResult, result_from
+from ._sensors import by_signal, initial_plan, sensor_plan, sensor_scale
 
 
 def setup(
-    model, logs, layout: Layout, start, signals, wind, adjoint, rtol, atol, max_steps, dt0, dtype
+    model,
+    logs,
+    layout: Layout,
+    start,
+    signals,
+    wind,
+    adjoint,
+    rtol,
+    atol,
+    max_steps,
+    dt0,
+    dtype,
+    sensors=(),
 ) -> rs.Setup:
-    """The logs as arrays (logs of equal length batched) and how θ maps onto the model."""
+    """The logs as arrays (logs of equal length batched) and how θ maps onto the model;
+    ``sensors``: the names in ``layout.extra`` of the sensor parameters (``_sensors``)."""
     data = [log_data(log, k, model, signals, dtype) for k, log in enumerate(logs)]
     by_length: dict[int, list[int]] = {}
     for k, d in enumerate(data):
@@ -58,7 +72,10 @@ def setup(
             signal, _, k = n.removeprefix("initial_").partition("_log")
             offset_index[int(k) if k else 0, list(INITIAL_STATE_SCALES).index(signal)] = i
     scale = [scale_of(model, e) for e in layout.entries]
-    scale = np.concatenate(scale + [np.asarray([extra_scale(n) for n in layout.extra], float)])
+    extra = [sensor_scale(n) if n in sensors else extra_scale(n) for n in layout.extra]
+    scale = np.concatenate(scale + [np.asarray(extra, float)])
+    sensor = sensor_plan([n if n in sensors else "" for n in names], list(signals))
+    initial_sensor = initial_plan(sensor, list(signals))
     return rs.Setup(
         model=model,
         wind=wind,
@@ -75,7 +92,9 @@ def setup(
         atol=atol,
         max_steps=int(max_steps),
         dt0=dt0,
-        offsets_fitted=bool(np.any(offset_index >= 0)),
+        offsets_fitted=bool(np.any(offset_index >= 0)) or bool(initial_sensor),
+        sensors=sensor,
+        initial_sensors=initial_sensor,
     )
 
 
@@ -337,6 +356,10 @@ def output_error(
         wind=fitted_wind,
         noise_std=dict(zip(setup.signals, noise.tolist(), strict=True)),
         noise_capped=tuple(capped),
+        sensor_errors=by_signal(
+            [n if i in {p[2] for p in setup.sensors} else "" for i, n in enumerate(layout.names)],
+            theta,
+        ),
         diagnostics=tuple(diagnostics),
         cost=float(0.5 * np.sum(r**2)),
         iterations=iterations,

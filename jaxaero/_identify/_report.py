@@ -84,6 +84,18 @@ def _stderr_note(result) -> list[str]:
     ]
 
 
+def _sensor_note(result) -> list[str]:
+    """What the ``<signal>.<kind>`` rows are, where sensor errors were fitted."""
+    errors = getattr(result, "sensor_errors", None)
+    if not errors:
+        return []
+    return [
+        "sensor errors (" + ", ".join(f"{s}.{k}" for s, k in errors) + "; one set for all "
+        "logs): y_meas(t) = (1 + scale) · y_model(t − delay) + bias, bias in the signal's "
+        "SI unit, scale a fraction, delay in s."
+    ]
+
+
 def _noise(result) -> list[str]:
     """The noise table: an estimate per signal, or why there is none (``noise_capped``)."""
     rows = []
@@ -122,7 +134,8 @@ def report(result, out_dir=None) -> str:
         ]
     if not result.noise_settled:
         lines.append("(the noise estimates had not settled after the last round)")
-    lines += ["", *_table(result), *_stderr_note(result), "", *_noise(result)]
+    lines += ["", *_table(result), *_stderr_note(result), *_sensor_note(result)]
+    lines += ["", *_noise(result)]
     big = [
         (a, b, result.correlation[i, j])
         for i, a in enumerate(result.param_names)

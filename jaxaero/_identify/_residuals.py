@@ -23,6 +23,7 @@ from .._simulate import simulate
 from ..wind import Calm, Constant
 from ._data import ANGLES, LogData, column
 from ._params import apply
+from ._sensors import apply_sensors, initial_corrections
 
 FAILED = 1e3  # residual (in σ) of a sample the solver could not reach
 
@@ -35,8 +36,11 @@ class Setup(eqx.Module):
     ``wind_index``: positions of the steady-wind components (or empty);
     ``offset_index`` (n_logs, 9): position in θ of each initial-state offset, −1 if fixed.
     ``groups``: ``LogData`` batched over logs of equal length, with ``group_logs``
-    the log numbers in each; ``offsets_fitted``: some initial-state offset is fitted
-    (then a candidate's initial state can be invalid, see ``predict``).
+    the log numbers in each; ``offsets_fitted``: some initial-state offset is fitted,
+    or a sensor correction moves the initial state (then a candidate's initial state can
+    be invalid, see ``predict``). ``sensors``: the sensor parameters in θ
+    (``_sensors.sensor_plan``: signal column, kind, position), ``initial_sensors`` those
+    that correct the logged initial state (``_sensors.initial_plan``).
     """
 
     model: eqx.Module
@@ -55,6 +59,8 @@ class Setup(eqx.Module):
     max_steps: int = eqx.field(static=True)
     dt0: float | None = eqx.field(static=True, default=None)
     offsets_fitted: bool = eqx.field(static=True, default=False)
+    sensors: tuple = eqx.field(static=True, default=())
+    initial_sensors: tuple = eqx.field(static=True, default=())
 
 
 def parameters(setup: Setup, theta):
@@ -205,20 +211,26 @@ def _wrap(d):
 
 
 def errors(setup: Setup, x):
-    """Per group: measured − predicted (n_logs_in_group, n, s), 0 where masked; and success."""
+    """Per group: measured − predicted (n_logs_in_group, n, s), 0 where masked; and success.
+
+    The prediction is of the measurement: the simulated signal through the sensor
+    model where ``sensor_errors`` are fitted (``_sensors``)."""
     theta = setup.theta_start + setup.scale * x
     model, wind, offsets = parameters(setup, theta)
     is_angle = jnp.asarray([s in ANGLES for s in setup.signals])
     out, ok = [], []
     for data, logs in zip(setup.groups, setup.group_logs, strict=True):
+        o = offsets[jnp.asarray(logs)]
+        if setup.initial_sensors:  # the logged initial values are measurements too
+            o = o + initial_corrections(setup.initial_sensors, theta, data.initial)
         if len(logs) == 1:  # no vmap: a batched while loop selects on every carry
-            pred, success = predict(
-                setup, model, wind, jax.tree.map(lambda a: a[0], data), offsets[logs[0]]
-            )
+            pred, success = predict(setup, model, wind, jax.tree.map(lambda a: a[0], data), o[0])
             pred, success = pred[None], success[None]
         else:
-            pred, success = jax.vmap(lambda d, o: predict(setup, model, wind, d, o))(
-                data, offsets[jnp.asarray(logs)]
+            pred, success = jax.vmap(lambda d, o: predict(setup, model, wind, d, o))(data, o)
+        if setup.sensors:
+            pred = jax.vmap(lambda t, y: apply_sensors(setup.sensors, setup.signals, theta, t, y))(
+                data.time, pred
             )
         e = data.measured - pred
         e = jnp.where(is_angle, _wrap(e), e)

@@ -49,8 +49,15 @@ class IdentificationResult(eqx.Module):
       also an ``IdentificationWarning``): a simulation that failed (and when), or a
       model that does not follow a log from its first samples (the signals, and their
       residuals there in units of the log's own noise). Empty for a sound fit.
+    - ``sensor_errors``: dict ``(signal, kind) → estimate`` of the fitted sensor errors
+      (``identify(sensor_errors=...)``: ``("alpha", "bias")``, rad; ``("alpha",
+      "scale")``, a fraction; ``("beta", "delay")``, s), shared by all logs; they are also
+      elements of θ named ``"alpha.bias"`` etc., keys of ``values``, ``stderr``,
+      ``stderr_corrected`` and ``start`` and rows of the report. Empty without them.
     - ``method``, ``signals``; ``fits``: per log, a dict of numpy arrays ``time``,
-      ``measured``, ``predicted``, ``weight`` (n × signals), for ``report``.
+      ``measured``, ``predicted``, ``weight`` (n × signals), for ``report``
+      (``predicted``: the model's prediction of the measurement, through the sensor
+      model where sensor errors are fitted).
     """
 
     values: dict
@@ -75,6 +82,7 @@ class IdentificationResult(eqx.Module):
     noise_settled: bool = True
     noise_capped: tuple = ()
     diagnostics: tuple = ()
+    sensor_errors: dict = eqx.field(default_factory=dict)
 
     @property
     def theta(self) -> np.ndarray:
