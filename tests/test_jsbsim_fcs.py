@@ -401,12 +401,15 @@ def test_shipped_sailplane_flies_with_its_flaps(quiet):
 
 
 #: Shipped aircraft refused before FCS states (by a kinematic component) that load now.
-NEWLY_LOADED = ("A320", "SGS", "T37", "c182", "f15", "minisgs", "pa28", "t6texan2")
+#: (The f15 loaded too, but its evaluation recursed without end: two components named
+#: "elevator position" make its kinematic's output an alias of the second one, which
+#: reads it; the graph check sees aliases now and refuses it as a loop.)
+NEWLY_LOADED = ("A320", "SGS", "T37", "c182", "minisgs", "pa28", "t6texan2")
 
 
 def test_shipped_aircraft_with_kinematic_components_load(quiet):
     """Of the 60 shipped aircraft, 2 loaded with ``without_propulsion=True,
-    alphadot='zero'`` before (paraglider, wrightFlyer1903) and 10 now: these 8 more, each
+    alphadot='zero'`` before (paraglider, wrightFlyer1903) and 9 then: these 7 more, each
     with a kinematic component among its FCS states (most others stop at
     ``aero/cl-squared``, external reactions or a pid's ``kd``)."""
     for name in NEWLY_LOADED:

@@ -482,15 +482,16 @@ def test_unknown_property_is_named(tmp_path):
     assert "'aero/no-such-thing'" in message
 
 
-def test_alphadot_is_refused_unless_dropped(tmp_path):
+def test_alphadot_is_refused_when_asked(tmp_path):
     path = _variant(
         tmp_path, "<property>aero/beta-rad</property>", "<property>aero/alphadot-rad_sec</property>"
     )
-    message = _refusal(path)
+    message = _refusal(path, alphadot="refuse")
     assert "aero/alphadot-rad_sec" in message and "alphadot='zero'" in message
     assert f"line {_line_of(path, 'alphadot')}" in message
-    model = ja.jsbsim.load(path, alphadot="zero")
-    assert "fcs/elevator-pos-rad" in model.input_names
+    for mode in ("zero", "model"):  # "model", the default: tests/test_jsbsim_aero_state.py
+        model = ja.jsbsim.load(path, alphadot=mode)
+        assert "fcs/elevator-pos-rad" in model.input_names
 
 
 def test_engines_load_without_thrust_only_when_asked(tmp_path):

@@ -18,6 +18,13 @@ from ._functions import Environment, Function
 from ._parse import Parsed, aircraft_file, parse
 
 G_FT = 32.174049  # ft/s², JSBSim's slugtolb
+#: The native force axes the wind-axis lift needs, per axis system (index 0, 1, 2).
+_LIFT_AXES = {"wind": (2,), "body": (0, 2), "axial": (0, 2)}
+_AXIS_NAMES = {
+    "wind": ("DRAG", "SIDE", "LIFT"),
+    "body": ("X", "Y", "Z"),
+    "axial": ("AXIAL", "SIDE", "NORMAL"),
+}
 
 
 def structural_to_body(r_in, cg_in) -> np.ndarray:
@@ -89,6 +96,13 @@ class Aerodynamics(AbstractAero):
     leaf. ``fcs`` holds the flight-control definitions of a loaded model (empty from
     `aerodynamics`), ``metrics`` the file's ``metrics/`` properties, ``neutral`` the model's
     inputs at their defaults (for ``wind_axis_coefficients``).
+
+    ``aero/cl-squared`` (``cl_squared``: the functions read it), where not given, is the
+    square of this evaluation's lift coefficient ``L/(q̄ S_w)``, ``L`` the wind-axis lift of
+    the force functions at the reference point and at the c.g. (`evaluate_forces`): the
+    lift axes are evaluated first, and must not read it (``load`` refuses that loop).
+    JSBSim uses the lift of the last frame, and keeps the last value while q̄ ≤ 1 psf
+    (here 0 at q̄ = 0).
     """
 
     functions: dict
@@ -103,6 +117,7 @@ class Aerodynamics(AbstractAero):
     metrics: dict = eqx.field(default_factory=dict)
     fcs: dict = eqx.field(default_factory=dict)
     neutral: tuple = eqx.field(static=True, default=())
+    cl_squared: bool = eqx.field(static=True, default=False)
 
     def wind_axis_coefficients(self, alpha, beta, mach):
         """``(C_D, C_Y, C_L)`` at ``alpha``, ``beta`` (rad) and ``mach`` in a neutral state:
@@ -117,7 +132,7 @@ class Aerodynamics(AbstractAero):
         span = self.metrics.get("metrics/bw-ft", jnp.ones(()))
         chord = self.metrics.get("metrics/cbarw-ft", jnp.ones(()))
         zero = jnp.zeros_like(alpha)
-        props = {name: zero for name in self.reads}
+        props = {name: zero for name in self.reads if name != "aero/cl-squared"}
         props.update({k: jnp.asarray(v, alpha.dtype) for k, v in self.neutral})
         props.update(self.metrics)
         props.update(air_data_properties(alpha, beta, qbar, vt, mach, area, span, chord))
@@ -136,32 +151,80 @@ class Aerodynamics(AbstractAero):
     def has_moments(self) -> bool:
         return True
 
-    def evaluate(self, env: Environment):
-        """``(force_b, moment_b)`` in lbf and lbf ft (see the class) with ``env``."""
+    def lift_functions(self) -> dict:
+        """The force functions the wind-axis lift is the sum of (``aero/cl-squared``):
+        those of ``LIFT`` in wind axes, of ``X, Z`` (``AXIAL, NORMAL``) in body axes, with
+        their ``apply_at_cg`` ones; keyed by a label naming axis and function."""
+        names = _AXIS_NAMES[self.force_frame]
+        out = {}
+        for i in _LIFT_AXES[self.force_frame]:
+            for group in (self.forces, self.forces_at_cg):
+                for f in group[i]:
+                    out[f"the {names[i]} function {f.name or '(unnamed)'!r}"] = f
+        return out
+
+    def evaluate_forces(self, env: Environment):
+        """The force at the reference point and the force applied at the c.g., body axes
+        (lbf). The axes the lift sums (`lift_functions`) are evaluated first; then, where
+        the functions read it (``cl_squared``) and ``env`` was not given it,
+        ``aero/cl-squared`` is set to ``(L/(q̄ S_w))²`` of that lift
+        (0 where ``q̄ S_w = 0``) before the other axes, which may read it."""
         zero = jnp.zeros(())
+        first = _LIFT_AXES[self.force_frame]
+        order = first + tuple(i for i in range(3) if i not in first)
+        native, at_cg = [zero] * 3, [zero] * 3
+        for k, i in enumerate(order):
+            if k == len(first) and self.cl_squared and "aero/cl-squared" not in env.values:
+                env.values["aero/cl-squared"] = self._cl_squared(env, native, at_cg)
+            native[i] = _sum(self.forces[i], env, zero)
+            at_cg[i] = _sum(self.forces_at_cg[i], env, zero) if self.forces_at_cg[i] else zero
+        return self._to_body(jnp.stack(native), env), self._to_body(jnp.stack(at_cg), env)
 
-        def native(groups):
-            return jnp.stack([_sum(g, env, zero) for g in groups])
+    def _cl_squared(self, env, native, at_cg):
+        """JSBSim's ``aero/cl-squared`` from this evaluation's lift (``FGAerodynamics::Run``
+        uses ``vFw(eLift)`` of the last frame: the wind-axis lift of the total aerodynamic
+        force, at-c.g. functions included)."""
+        if self.force_frame == "wind":
+            lift = native[2] + at_cg[2]
+        else:
+            sign = -1.0 if self.force_frame == "axial" else 1.0  # (−A, Y, −N) in body axes
+            fx, fz = sign * (native[0] + at_cg[0]), sign * (native[2] + at_cg[2])
+            sa, ca = sincos(env.get("aero/alpha-rad"))
+            lift = sa * fx - ca * fz  # −(M_ĀB F_B)_z: the wind z axis is (−sin α, 0, cos α)_B
+        qs = env.get("aero/qbar-psf") * self.metrics["metrics/Sw-sqft"]
+        ok = qs != 0
+        cl = jnp.where(ok, lift / jnp.where(ok, qs, 1.0), 0.0)
+        return cl * cl
 
-        def to_body(f):
-            if self.force_frame == "body":
-                return f
-            if self.force_frame == "axial":
-                return jnp.stack([-f[0], f[1], -f[2]])
-            wind = jnp.stack([-f[0], f[1], -f[2]])
-            return matvec3(dcm_b_abar(env.get("aero/alpha-rad"), env.get("aero/beta-rad")), wind)
+    def _to_body(self, f, env):
+        if self.force_frame == "body":
+            return f
+        if self.force_frame == "axial":
+            return jnp.stack([-f[0], f[1], -f[2]])
+        wind = jnp.stack([-f[0], f[1], -f[2]])
+        return matvec3(dcm_b_abar(env.get("aero/alpha-rad"), env.get("aero/beta-rad")), wind)
 
-        force = to_body(native(self.forces))
+    def evaluate_moments(self, env: Environment, force_rp_b):
+        """The moment about the c.g. (lbf ft, body axes) with the force at the reference
+        point ``force_rp_b`` (lbf, from `evaluate_forces`)."""
+        zero = jnp.zeros(())
         arm = self.rp_body_ft
         if self.rp_shift is not None:
             arm = arm - jnp.stack([self.rp_shift(env) * self.chord_ft, zero, zero])
-        moment = native(self.moments) + cross3(arm, force)
-        if any(self.forces_at_cg):
-            force = force + to_body(native(self.forces_at_cg))
-        return force, moment
+        native = jnp.stack([_sum(g, env, zero) for g in self.moments])
+        return native + cross3(arm, force_rp_b)
+
+    def evaluate(self, env: Environment):
+        """``(force_b, moment_b)`` in lbf and lbf ft (see the class) with ``env``: the
+        forces (`evaluate_forces`), then the moments."""
+        force_rp, force_cg = self.evaluate_forces(env)
+        return force_rp + force_cg, self.evaluate_moments(env, force_rp)
 
     def __call__(self, properties: dict):
-        missing = sorted(self.reads - set(properties))
+        need = set(self.reads)
+        if self.cl_squared and "aero/cl-squared" not in properties:  # from the lift
+            need = (need - {"aero/cl-squared"}) | {"aero/qbar-psf", "aero/alpha-rad"}
+        missing = sorted(need - set(properties))
         if missing:
             raise ValueError(f"Aerodynamics: give values for {', '.join(missing)}.")
         return self.evaluate(Environment(properties, self.functions))
@@ -201,6 +264,7 @@ def build_aerodynamics(p: Parsed, cg_in) -> Aerodynamics:
         force_frame=p.force_frame,
         reads=frozenset(external_reads(functions))
         | ({"aero/alpha-rad", "aero/beta-rad"} if p.force_frame == "wind" else set()),
+        cl_squared="aero/cl-squared" in external_reads(functions),
     )
 
 

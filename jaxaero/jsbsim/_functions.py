@@ -422,3 +422,28 @@ def check_graph(definitions: dict, available: set, reads: Callable, unknown: Cal
 
     for name in definitions:
         visit(name, None)
+
+
+def read_path(roots: dict, definitions: dict, reads: Callable, targets) -> tuple:
+    """``(root, reads)``: the first of ``roots`` (key -> definition) that depends on a
+    property of ``targets`` (directly, or through the definitions it reads), and the chain
+    of ``Property`` reads from the root's own read to the read of the target; ``("", [])``
+    if none does. ``reads(definition)`` as for `check_graph`."""
+    done: set[str] = set()
+
+    def search(definition) -> list[Property]:
+        for prop in reads(definition):
+            if prop.name in targets:
+                return [prop]
+            if prop.name in definitions and prop.name not in done:
+                done.add(prop.name)
+                rest = search(definitions[prop.name])
+                if rest:
+                    return [prop, *rest]
+        return []
+
+    for key, definition in roots.items():
+        path = search(definition)
+        if path:
+            return key, path
+    return "", []

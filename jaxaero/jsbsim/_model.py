@@ -47,7 +47,7 @@ from ..models._base import (
     model_outputs,
     translational,
 )
-from ..models._six_dof import sequential_derivative
+from ..models._six_dof import angle_rates, sequential_derivative
 from ..wind import Calm
 from ..wind._kinematics import aerodynamic_rates
 from ._aerodynamics import (
@@ -59,7 +59,7 @@ from ._aerodynamics import (
     metrics_properties,
 )
 from ._fcs import TRACKING_GAIN, DynamicComponent
-from ._functions import Environment, check_graph
+from ._functions import Environment, Property, check_graph, read_path
 from ._initial import initial_keywords
 from ._parse import Parsed, aircraft_file, parse
 
@@ -120,39 +120,53 @@ STATE_PROPERTIES = (
     "attitude/pitch-rad",
     "attitude/heading-true-rad",
 )
+#: The rates of α and β (``load``'s ``alphadot``): property -> (which, scale from rad/s).
+RATE_PROPERTIES = {
+    "aero/alphadot-rad_sec": ("alpha", 1.0),
+    "aero/alphadot-deg_sec": ("alpha", 180.0 / math.pi),
+    "aero/betadot-rad_sec": ("beta", 1.0),
+    "aero/betadot-deg_sec": ("beta", 180.0 / math.pi),
+}
+_RATE_WHY = (
+    "the rate of {}, refused with load(..., alphadot='refuse'); alphadot='model' (the "
+    "default) computes it from the equations of motion, alphadot='zero' drops the terms that "
+    "use it"
+)
 #: Properties JSBSim has that this slice does not supply, and why (refused by name).
 _NOT_SUPPLIED = {
-    "aero/alphadot-rad_sec": "the rate of α (JSBSim: last frame's); load(..., alphadot='zero') "
-    "drops the terms that use it",
-    "aero/betadot-rad_sec": "the rate of β (JSBSim: last frame's); load(..., alphadot='zero') "
-    "drops the terms that use it",
-    "aero/cl-squared": "last frame's lift coefficient squared",
+    **{k: _RATE_WHY.format("α" if w == "alpha" else "β") for k, (w, _) in RATE_PROPERTIES.items()},
     "aero/stall-hyst-norm": "the stall hysteresis state",
 }
 
 
 class Alias(eqx.Module):
-    """A property that is another's value times ``scale`` (or its magnitude)."""
+    """A property that is another's value times ``scale`` (or its magnitude); ``where``:
+    the element that defines it (for the graph's messages)."""
 
     source: str = eqx.field(static=True)
     scale: float = eqx.field(static=True, default=1.0)
     magnitude: bool = eqx.field(static=True, default=False)
+    where: str = eqx.field(static=True, default="")
 
     def __call__(self, env):
         value = env.get(self.source)
         return jnp.abs(value) if self.magnitude else value * self.scale
 
     def reads(self):
-        return iter(())
+        yield Property(self.source, 1.0, self.where or f"the alias of {self.source!r}")
 
 
 class JSBSimInputs(eqx.Module):
-    """What a `JSBSimModel` applied: ``commands`` (every input property, defaults filled in)
-    and ``fcs`` (the value of every property its FCS components define, e.g.
-    ``fcs/elevator-pos-rad``), JSBSim's units. ``throttle``: ``fcs/throttle-cmd-norm``."""
+    """What a `JSBSimModel` applied: ``commands`` (every input property, defaults filled in),
+    ``fcs`` (the value of every property its FCS components define, e.g.
+    ``fcs/elevator-pos-rad``) and ``aero`` (the aerodynamic-state properties the model
+    computed for the functions: ``aero/cl-squared`` and, unless ``alphadot='refuse'``,
+    ``aero/alphadot-rad_sec``, ``aero/betadot-rad_sec``), JSBSim's units. ``throttle``:
+    ``fcs/throttle-cmd-norm``."""
 
     commands: dict
     fcs: dict
+    aero: dict = eqx.field(default_factory=dict)
 
     @property
     def throttle(self):
@@ -207,7 +221,7 @@ def _fcs_definitions(p: Parsed) -> dict:
         out[c.name] = c
         for o in c.outputs:
             if o != c.name:
-                out[o] = Alias(c.name)
+                out[o] = Alias(c.name, where=c.where)
     return out
 
 
@@ -229,6 +243,21 @@ class JSBSimModel(AbstractModel):
     same (the terrain at sea level, as ``simulate``'s default ``ground_altitude``). The
     static FCS components are evaluated at each time from the inputs, where JSBSim uses the
     last frame's air data for the same (a difference of one time step).
+
+    **Aerodynamic state.** ``aero/cl-squared`` is the square of the *current* lift
+    coefficient ``L/(q̄ S_w)``: the lift axes are evaluated first (they must not read it),
+    then the others (`Aerodynamics`); JSBSim's is the last frame's, one time step behind.
+    ``aero/alphadot-rad_sec``, ``aero/betadot-rad_sec`` (and ``-deg_sec``) are, with
+    ``alphadot='model'`` (see `load`), the α̇ and β̇ of these equations of motion
+    (``jaxaero.models._six_dof.angle_rates``): the forces are evaluated, then the
+    translational equations give α̇ and β̇, then the moments and FCS rates see them. Where
+    no force reads them (``forces_read_rates``: in flight, at rest), this is exact: the α̇
+    the moments see is the state derivative's. Otherwise the forces are evaluated twice,
+    first with α̇ = β̇ = 0 and then with that pass's α̇, β̇ (one fixed-point iteration): the
+    α̇ used is off the true one by ``k α̇``, ``k = −q̄ S_w (∂C_L/∂α̇)/(m V cos β)`` (about
+    1e-3 for ``C_L_α̇ = 2 c/2V`` on a light aircraft). JSBSim uses the last frame's α̇ and β̇,
+    from its body-axis accelerations (``FGAuxiliary``; the same as here in calm air).
+    ``JSBSimInputs.aero`` holds the values used.
 
     **FCS states.** Components with a state (filters, integrators, PIDs, actuators with a
     lag, rate limit or hysteresis, kinematic transitions: `DynamicComponent`, equations in
@@ -259,6 +288,7 @@ class JSBSimModel(AbstractModel):
     file: str = eqx.field(static=True)
     alphadot: str = eqx.field(static=True)
     rest_loop: str = eqx.field(static=True, default="")
+    forces_read_rates: tuple = eqx.field(static=True, default=(False, False))
     norm_gain: float = 1.0
     max_sideslip: float = 1.3962634015954636  # 80°
     min_airspeed: float = 1.0
@@ -322,9 +352,6 @@ class JSBSimModel(AbstractModel):
             "attitude/pitch-rad": pitch,
             "attitude/heading-true-rad": yaw,
         })  # fmt: skip
-        if self.alphadot == "zero":
-            props["aero/alphadot-rad_sec"] = jnp.zeros_like(alpha)
-            props["aero/betadot-rad_sec"] = jnp.zeros_like(alpha)
         props.update(m)
         return props
 
@@ -361,10 +388,21 @@ class JSBSimModel(AbstractModel):
             )
         return held
 
+    def _rate_properties(self, alpha_dot, beta_dot) -> dict:
+        """``aero/alphadot-rad_sec`` … from α̇, β̇ (rad/s)."""
+        rates = {"alpha": alpha_dot, "beta": beta_dot}
+        return {k: rates[w] * scale for k, (w, scale) in RATE_PROPERTIES.items()}
+
     def _evaluate(self, t, state: SixDofState, wind, controls, rest: bool = False):
         """One evaluation; the last element of ``tr.aux`` is the FCS states' rates, or with
         ``rest`` (the FCS states other than integrals left out, i.e. at rest), their rest
-        values."""
+        values.
+
+        Order: the forces (the lift axes first, then ``aero/cl-squared``, then the other
+        axes), the translational equations, α̇ and β̇ from them (``alphadot='model'``),
+        the moments and the FCS rates. Where the forces read α̇ or β̇
+        (``forces_read_rates``), the forces are evaluated first with α̇ = β̇ = 0 and again
+        with the α̇, β̇ of that first pass (see `load`)."""
         commands = self._commands(controls(t, state))
         given = self._fcs_given(state, rest)
         dcm_o_abar = dcm_from_quat_normalized(state.q_o_abar)
@@ -373,31 +411,66 @@ class JSBSimModel(AbstractModel):
         q_o_b = quat_mul(quat_mul(state.q_o_abar, quat_z(-state.beta)), quat_y(state.alpha))
         aero = self.aircraft.aero
         definitions = {**aero.functions, **aero.fcs}
+        model_rates = self.alphadot == "model"
+        two_pass = model_rates and self.forces_read_rates[1 if rest else 0]
 
-        def force_fn(ctx):
+        def environment(ctx, rates: dict):
             omega_eb_b = state.body_rates - matvec3(dcm_b_o, ctx.earth_rate_o)
             omega_ob_b = omega_eb_b - matvec3(dcm_b_o, ctx.transport_rate_o)
             rates_a = aerodynamic_rates(omega_eb_b, dcm_b_o, ctx.wind.rotation_o)
             props = self.state_properties(
                 state.alpha, state.beta, ctx, rates_a, omega_eb_b, dcm_b_o.T, q_o_b
             )
-            env = Environment({**props, **commands, **given}, definitions)
-            force_lbf, moment_lbfft = aero.evaluate(env)
-            force_b = force_lbf * LBF
-            moment_b = moment_lbfft * (LBF * FT)
-            fcs = {k: env.get(k) for k in aero.fcs}
-            if rest:
-                extra = {k: c.rest_state(env, given.get(c.key)) for k, c in self.dynamic}
-            else:
-                extra = {k: c.derivative(given[c.key], env) for k, c in self.dynamic}
-            applied = JSBSimInputs(commands, fcs)
-            aux = (force_b, moment_b, omega_ob_b, rates_a, applied, extra)
-            return rmatvec3(dcm_b_a, force_b), aux
+            env = Environment({**props, **rates, **commands, **given}, definitions)
+            return env, omega_ob_b, rates_a
+
+        def forces(env):
+            force_rp, force_cg = aero.evaluate_forces(env)
+            return force_rp, (force_rp + force_cg) * LBF
+
+        zero = jnp.zeros_like(state.alpha)
+        first_rates = {}
+        if self.alphadot == "zero" or two_pass:
+            first_rates = self._rate_properties(zero, zero)
+
+        def force_fn(ctx):
+            env, omega_ob_b, rates_a = environment(ctx, first_rates)
+            force_rp, force_b = forces(env)
+            return rmatvec3(dcm_b_a, force_b), (env, force_rp, force_b, omega_ob_b, rates_a)
 
         tr = translational(
             self, t, state.position, state.airspeed, dcm_o_abar, force_fn, wind, rotation=True
         )
-        return dcm_b_a, q_o_b, tr
+        env, force_rp, force_b, omega_ob_b, rates_a = tr.aux
+        if model_rates:
+            rates = angle_rates(tr, state, dcm_b_a, omega_ob_b)
+            values = self._rate_properties(rates.alpha, rates.beta)
+            if two_pass:  # the forces again with the first pass's α̇, β̇
+                env, _, _ = environment(tr.context, values)
+                force_rp, new_force_b = forces(env)
+                change = rmatvec3(dcm_b_a, new_force_b - force_b)
+                tr = tr._replace(
+                    accel_abar=tr.accel_abar + change / self.aircraft.mass,
+                    force_abar=tr.force_abar + change,
+                )
+                force_b = new_force_b
+            else:  # exact: the forces do not read them
+                env.values.update(values)
+        moment_b = aero.evaluate_moments(env, force_rp) * (LBF * FT)
+        fcs = {k: env.get(k) for k in aero.fcs}
+        if rest:
+            extra = {k: c.rest_state(env, given.get(c.key)) for k, c in self.dynamic}
+        else:
+            extra = {k: c.derivative(given[c.key], env) for k, c in self.dynamic}
+        computed = ("aero/cl-squared", *RATE_PROPERTIES)
+        applied = JSBSimInputs(
+            commands, fcs, {k: env.values[k] for k in computed if k in env.values}
+        )
+        return (
+            dcm_b_a,
+            q_o_b,
+            tr._replace(aux=(force_b, moment_b, omega_ob_b, rates_a, applied, extra)),
+        )
 
     def vector_field(self, t, state: SixDofState, wind, controls) -> SixDofState:
         dcm_b_a, _, tr = self._evaluate(t, state, wind, controls)
@@ -557,7 +630,7 @@ def load(
     root=None,
     earth=None,
     atmosphere=None,
-    alphadot: str = "refuse",
+    alphadot: str = "model",
     without_propulsion: bool = False,
     tracking_gain: float = TRACKING_GAIN,
 ) -> JSBSimModel:
@@ -571,9 +644,11 @@ def load(
       installed ``jsbsim`` package's data folder.
     - ``earth``, ``atmosphere``: as for ``jaxaero.SixDofSequential`` (default
       ``FlatEarth()``, ``US76()``).
-    - ``alphadot``: ``"refuse"`` (default): a file that reads ``aero/alphadot-rad_sec`` or
-      ``aero/betadot-rad_sec`` is refused (this slice cannot supply them); ``"zero"``:
-      they are 0, i.e. the terms that use them are dropped.
+    - ``alphadot``: ``"model"`` (default): ``aero/alphadot-rad_sec``,
+      ``aero/betadot-rad_sec`` (and ``-deg_sec``) are α̇ and β̇ of the equations of motion,
+      exact where no force axis reads them, else from a second pass of the forces (see
+      `JSBSimModel`; JSBSim uses last frame's); ``"zero"``: they are 0, i.e. the terms that
+      use them are dropped; ``"refuse"``: a file that reads them is refused.
     - ``without_propulsion``: an aircraft with ``<engine>``s is refused unless this is
       true; then it flies with no thrust (its tanks still weigh their initial contents).
     - ``tracking_gain`` (1/s, default ``TRACKING_GAIN`` = 100): the gain ``k`` with which
@@ -585,9 +660,11 @@ def load(
 
     Read: metrics, mass balance (empty weight, c.g., inertia with products, point masses,
     tanks at their contents), aerodynamics (every axis, the function operators of
-    ``SUPPORTED_OPERATORS``) and the FCS components of ``SUPPORTED_COMPONENTS``: static
-    ones, and in continuous time with their states in the model's state, ``lag_filter``,
-    ``lead_lag_filter``, ``washout_filter``, ``second_order_filter``, ``integrator``
+    ``SUPPORTED_OPERATORS``; ``aero/cl-squared`` from the current lift, refused as an
+    algebraic loop where the lift axes read it, see `JSBSimModel`) and the FCS components
+    of ``SUPPORTED_COMPONENTS``: static ones, and in continuous time with their states in
+    the model's state, ``lag_filter``, ``lead_lag_filter``, ``washout_filter``,
+    ``second_order_filter``, ``integrator``
     (with ``<trigger>``), ``pid`` (``kd`` only with ``<pvdot>``), ``actuator`` (lag, rate
     limits, deadband, hysteresis, bias, clip) and ``kinematic`` (see `JSBSimModel`).
     Systems named by ``file=`` are read from the aircraft's ``Systems`` folder or
@@ -595,8 +672,8 @@ def load(
     (sensors, ``<delay>``, ...) is refused with a one-line ``ValueError`` naming the file,
     the element and its line.
     """
-    if alphadot not in ("refuse", "zero"):
-        raise ValueError(f"load: alphadot must be 'refuse' or 'zero'; got {alphadot!r}.")
+    if alphadot not in ("model", "zero", "refuse"):
+        raise ValueError(f"load: alphadot must be 'model', 'zero' or 'refuse'; got {alphadot!r}.")
     path = aircraft_file(name_or_path, root)
     p = parse(path, root)
     _refuse_engines(p, without_propulsion)
@@ -616,8 +693,9 @@ def load(
     fcs.update(aliases)
     definitions.update(aliases)
     available = set(STATE_PROPERTIES) | set(inputs) | set(metrics_properties(p))
-    if alphadot == "zero":
-        available |= {"aero/alphadot-rad_sec", "aero/betadot-rad_sec"}
+    available.add("aero/cl-squared")
+    if alphadot != "refuse":
+        available |= set(RATE_PROPERTIES)
 
     def unknown(prop):
         why = _NOT_SUPPLIED.get(prop.name)
@@ -653,8 +731,26 @@ def load(
         check_graph(definitions, available, at_rest, unknown)
     except ValueError as e:
         rest_loop = str(e).split(": reading")[0]
+    # aero/cl-squared is set from the lift before the other axes: the lift must not read it.
+    lift = aero.lift_functions()
+    if read_path(lift, definitions, given_state, {"aero/cl-squared"})[1]:
+        raise _lift_loop(lift, definitions, given_state)
+    if not rest_loop and read_path(lift, definitions, at_rest, {"aero/cl-squared"})[1]:
+        rest_loop = str(_lift_loop(lift, definitions, at_rest)).split(": reads")[0]
+    # Which pass order α̇, β̇ take: exact in one pass where no force reads them.
+    all_forces = [f for g in (*aero.forces, *aero.forces_at_cg) for f in g]
+    forces = {str(i): f for i, f in enumerate(all_forces)}
+    forces_read_rates = tuple(
+        bool(read_path(forces, definitions, reads_of, set(RATE_PROPERTIES))[1])
+        for reads_of in (given_state, at_rest)
+    )
     earth, atmosphere = default_earth_atmosphere(earth, atmosphere)
-    aero = dataclasses.replace(aero, fcs=fcs, neutral=tuple(sorted(inputs.items())))
+    aero = dataclasses.replace(
+        aero,
+        fcs=fcs,
+        neutral=tuple(sorted(inputs.items())),
+        cl_squared="aero/cl-squared" in reads,
+    )
     m = p.metrics
     aircraft = Aircraft(
         mass=weight / G_FT * SLUG,
@@ -674,4 +770,17 @@ def load(
         file=str(Path(p.file)),
         alphadot=alphadot,
         rest_loop=rest_loop,
+        forces_read_rates=forces_read_rates,
+    )
+
+
+def _lift_loop(lift: dict, definitions: dict, reads) -> ValueError:
+    """The error for a lift that reads ``aero/cl-squared`` (directly or through others)."""
+    which, path = read_path(lift, definitions, reads, {"aero/cl-squared"})
+    via = "".join(f" through {prop.name!r}" for prop in path[:-1])
+    return ValueError(
+        f"{path[-1].where}: reads 'aero/cl-squared', which {which} depends on{via}: an "
+        "algebraic loop (the lift coefficient from the lift itself; JSBSim uses last "
+        "frame's lift), which jaxaero.jsbsim refuses: the lift axes must not read "
+        "aero/cl-squared."
     )

@@ -1,13 +1,13 @@
 """6-DoF models: the sequential aerodynamic-quaternion model (P 24–30, 38, 40–43) and the
 classical parallel rigid body as its independent reference (DESIGN.md §5)."""
 
-from typing import ClassVar
+from typing import ClassVar, NamedTuple
 
 import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
 
-from .._custom_types import Array, Mat3
+from .._custom_types import Array, Mat3, Vec3
 from .._frames import (
     cross3,
     dcm_b_abar,
@@ -241,12 +241,21 @@ class _SixDofCommon(AbstractModel):
         return self.aircraft.propulsion.initial_state(throttle)
 
 
-def sequential_derivative(model, state: SixDofState, tr, dcm_b_a, moment_b, omega_ob_b, engine):
-    """``d state/dt`` of the sequential 6-DoF equations (DESIGN.md §5) from one evaluation:
-    ``tr`` the translational part (``translational``), ``dcm_b_a`` body from aerodynamic
-    axes, ``moment_b`` about the c.g. (N m), ``omega_ob_b`` the body rate relative to local
-    NED, ``engine`` the engine state's rate (or None). Shared by every model on these
-    equations (``SixDofSequential``, ``jaxaero.jsbsim``'s)."""
+class AngleRates(NamedTuple):
+    """The rates of the sequential model's air-relative states (`angle_rates`)."""
+
+    airspeed: Array  # dV_A/dt, m/s²
+    alpha: Array  # dα/dt, rad/s
+    beta: Array  # dβ/dt, rad/s
+    omega_o_abar: Vec3  # ω^OĀ_Ā, rad/s
+
+
+def angle_rates(tr, state: SixDofState, dcm_b_a, omega_ob_b) -> AngleRates:
+    """``V̇_A``, ``α̇``, ``β̇`` and ``ω^OĀ_Ā`` from the translational part ``tr`` of one
+    evaluation (``translational``: they depend on the force through ``tr.accel_abar``),
+    ``dcm_b_a`` body from aerodynamic axes and ``omega_ob_b`` the body rate relative to
+    local NED (P 35–43): ``α̇ = (ω^OB_Ā,y − ω^OĀ_y)/cos β``, ``β̇ = −(ω^OB_Ā,z − ω^OĀ_z)``,
+    ``ω^OĀ_x = ω^OB_Ā,x − tan β (ω^OB_Ā,y − ω^OĀ_y)``."""
     dv, omega_y, omega_z = flight_path_rates(tr.accel_abar, state.airspeed)
     omega_ob_a = rmatvec3(dcm_b_a, omega_ob_b)
     pitch_gap = omega_ob_a[1] - omega_y
@@ -254,13 +263,22 @@ def sequential_derivative(model, state: SixDofState, tr, dcm_b_a, moment_b, omeg
     alpha_dot = pitch_gap / cos_beta
     beta_dot = -(omega_ob_a[2] - omega_z)
     omega_x = omega_ob_a[0] - sin_beta / cos_beta * pitch_gap
-    omega_o_abar = jnp.stack([omega_x, omega_y, omega_z])
+    return AngleRates(dv, alpha_dot, beta_dot, jnp.stack([omega_x, omega_y, omega_z]))
+
+
+def sequential_derivative(model, state: SixDofState, tr, dcm_b_a, moment_b, omega_ob_b, engine):
+    """``d state/dt`` of the sequential 6-DoF equations (DESIGN.md §5) from one evaluation:
+    ``tr`` the translational part (``translational``), ``dcm_b_a`` body from aerodynamic
+    axes, ``moment_b`` about the c.g. (N m), ``omega_ob_b`` the body rate relative to local
+    NED, ``engine`` the engine state's rate (or None). Shared by every model on these
+    equations (``SixDofSequential``, ``jaxaero.jsbsim``'s)."""
+    rates = angle_rates(tr, state, dcm_b_a, omega_ob_b)
     return SixDofState(
         position=model.earth.position_derivative(state.position, tr.velocity_o),
-        airspeed=dv,
-        q_o_abar=quat_derivative(state.q_o_abar, omega_o_abar, model.norm_gain),
-        alpha=alpha_dot,
-        beta=beta_dot,
+        airspeed=rates.airspeed,
+        q_o_abar=quat_derivative(state.q_o_abar, rates.omega_o_abar, model.norm_gain),
+        alpha=rates.alpha,
+        beta=rates.beta,
         body_rates=rotational_acceleration(model.aircraft, state.body_rates, moment_b),
         engine=engine,
     )
