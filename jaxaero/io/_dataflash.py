@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from ._ulog import _warn
+from ._ulog import _warn, on_time_base
 from ._units import DEG, SIGNAL_KINDS
 
 # DataFlash format characters -> NumPy field (little-endian, packed) and the divisor that
@@ -437,36 +437,10 @@ def _merge(
             f"a TimeUS column, instance {instance}); it has: {', '.join(present) or 'no messages'}."
         )
 
-    if rate is not None:
-        t0 = min(msg_data[m][0][0] for m in values if msg_data[m][0].size)
-        t1 = max(msg_data[m][0][-1] for m in values if msg_data[m][0].size)
-        n = int(np.floor((t1 - t0) * rate * (1 + 1e-12))) + 1
-        time = t0 + np.arange(n) / rate
-    else:
-        base = base_message or ("ATT" if "ATT" in values else next(iter(values)))
-        if base not in values:
-            raise ValueError(
-                f"base_message {base!r} is not among the messages read: {', '.join(values)}."
-            )
-        time = msg_data[base][0]
-
-    signals: dict[str, np.ndarray] = {}
-    for msg, sig in values.items():
-        t_msg = msg_data[msg][0]
-        if t_msg.size < 2:
-            for s in sig:
-                signals[s] = np.full(time.shape, np.nan)
-            continue
-        part = cls(t_msg, sig, nan_policy="mask")
-        inside = (time >= t_msg[0]) & (time <= t_msg[-1])
-        gap = max_gap_factor * float(np.median(np.diff(t_msg)))
-        if inside.sum() >= 2:
-            on_base = part.resample(times=time[inside], max_gap=gap)
-        for s in sig:
-            x = np.full(time.shape, np.nan)
-            if inside.sum() >= 2:
-                x[inside] = np.where(on_base.mask[s], on_base[s], np.nan)
-            signals[s] = x
+    time, signals = on_time_base(
+        cls, msg_data, values, rate, base_message, "ATT", "base_message", "messages",
+        max_gap_factor,
+    )  # fmt: skip
 
     empty = sorted(s for s, x in signals.items() if not np.isfinite(x).any())
     if empty and time.size >= 2:

@@ -187,38 +187,10 @@ def read_ulog_as(
             + (f"; the file {cut}." if cut else ".")
         )
 
-    if rate is not None:
-        t0 = min(topic_data[n][0][0] for n in values)
-        t1 = max(topic_data[n][0][-1] for n in values)
-        n = int(np.floor((t1 - t0) * rate * (1 + 1e-12))) + 1
-        time = t0 + np.arange(n) / rate
-    else:
-        base = base_topic or (
-            "vehicle_attitude" if "vehicle_attitude" in values else next(iter(values))
-        )
-        if base not in values:
-            raise ValueError(
-                f"base_topic {base!r} is not among the topics read: {', '.join(values)}."
-            )
-        time = topic_data[base][0]
-
-    signals: dict[str, np.ndarray] = {}
-    for name, sig in values.items():
-        t_topic = topic_data[name][0]
-        if t_topic.size < 2:
-            for s in sig:
-                signals[s] = np.full(time.shape, np.nan)
-            continue
-        part = cls(t_topic, sig, nan_policy="mask")
-        inside = (time >= t_topic[0]) & (time <= t_topic[-1])
-        gap = max_gap_factor * float(np.median(np.diff(t_topic)))
-        if inside.sum() >= 2:
-            on_base = part.resample(times=time[inside], max_gap=gap)
-        for s in sig:
-            x = np.full(time.shape, np.nan)
-            if inside.sum() >= 2:
-                x[inside] = np.where(on_base.mask[s], on_base[s], np.nan)
-            signals[s] = x
+    time, signals = on_time_base(
+        cls, topic_data, values, rate, base_topic, "vehicle_attitude", "base_topic", "topics",
+        max_gap_factor,
+    )  # fmt: skip
 
     if cut or ulog.file_corruption:
         read = (
@@ -244,3 +216,43 @@ def read_ulog_as(
         metadata=meta,
         nan_policy=nan_policy,
     )
+
+
+def on_time_base(cls, data, values, rate, base, default_base, base_arg, kind, max_gap_factor):
+    """``(time, signals)``: the signals of every source (topic, message) resampled onto one
+    time base: ``rate`` (Hz, from the earliest to the latest sample), else the times of
+    ``base`` (default ``default_base`` where read, else the first source). ``data[name][0]``
+    are a source's times, ``values[name]`` its signals; a signal is NaN outside its
+    source's time span and across gaps over ``max_gap_factor`` median intervals.
+    Shared by the ULog and DataFlash readers."""
+    if rate is not None:
+        t0 = min(data[n][0][0] for n in values if data[n][0].size)
+        t1 = max(data[n][0][-1] for n in values if data[n][0].size)
+        n = int(np.floor((t1 - t0) * rate * (1 + 1e-12))) + 1
+        time = t0 + np.arange(n) / rate
+    else:
+        base = base or (default_base if default_base in values else next(iter(values)))
+        if base not in values:
+            raise ValueError(
+                f"{base_arg} {base!r} is not among the {kind} read: {', '.join(values)}."
+            )
+        time = data[base][0]
+
+    signals: dict[str, np.ndarray] = {}
+    for name, sig in values.items():
+        t_source = data[name][0]
+        if t_source.size < 2:
+            for s in sig:
+                signals[s] = np.full(time.shape, np.nan)
+            continue
+        part = cls(t_source, sig, nan_policy="mask")
+        inside = (time >= t_source[0]) & (time <= t_source[-1])
+        gap = max_gap_factor * float(np.median(np.diff(t_source)))
+        if inside.sum() >= 2:
+            on_base = part.resample(times=time[inside], max_gap=gap)
+        for s in sig:
+            x = np.full(time.shape, np.nan)
+            if inside.sum() >= 2:
+                x[inside] = np.where(on_base.mask[s], on_base[s], np.nan)
+            signals[s] = x
+    return time, signals
