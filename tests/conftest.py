@@ -113,6 +113,20 @@ def _record_file_peak(request):
     _record_peak(request.module.__name__)
 
 
+@pytest.fixture(scope="module")
+def quiet():
+    """JSBSim without its console output (debug level 0, errors only) for a test file."""
+    import jsbsim  # only the JSBSim comparisons need it
+
+    base = jsbsim.FGJSBBase()
+    level, logger = base.debug_lvl, jsbsim.get_logger()
+    base.debug_lvl = 0
+    jsbsim.set_logger(jsbsim.DefaultLogger(jsbsim.LogLevel.ERROR))
+    yield
+    jsbsim.set_logger(logger)
+    base.debug_lvl = level
+
+
 SHARED = Path(__file__).resolve().parent.parent.parent / "shared"
 
 

@@ -61,17 +61,6 @@ ADOT = (
 )
 
 
-@pytest.fixture(scope="module")
-def quiet():
-    base = jsbsim.FGJSBBase()
-    level, logger = base.debug_lvl, jsbsim.get_logger()
-    base.debug_lvl = 0
-    jsbsim.set_logger(jsbsim.DefaultLogger(jsbsim.LogLevel.ERROR))
-    yield
-    jsbsim.set_logger(logger)
-    base.debug_lvl = level
-
-
 def write_variant(folder: Path, name: str, edit) -> Path:
     """The linear glider with ``edit(text)`` applied, as ``<folder>/aircraft/<name>/``."""
     path = folder / "aircraft" / name / f"{name}.xml"

@@ -128,17 +128,6 @@ RESET = (2.125, 2.35)
 IC = {"ic/h-sl-ft": 10000.0, "ic/vt-fps": 160.0}
 
 
-@pytest.fixture(scope="module")
-def quiet():
-    base = jsbsim.FGJSBBase()
-    level, logger = base.debug_lvl, jsbsim.get_logger()
-    base.debug_lvl = 0
-    jsbsim.set_logger(jsbsim.DefaultLogger(jsbsim.LogLevel.ERROR))
-    yield
-    jsbsim.set_logger(logger)
-    base.debug_lvl = level
-
-
 def write_aircraft(folder: Path, fcs: str, name: str = "fcs") -> Path:
     """The linear glider with ``fcs`` inserted, as ``<folder>/aircraft/<name>/<name>.xml``."""
     path = folder / "aircraft" / name / f"{name}.xml"

@@ -76,17 +76,6 @@ RATES_HZ = (120, 480, 1920)
 SAMPLE_HZ = 10
 
 
-@pytest.fixture(scope="module")
-def quiet():
-    base = jsbsim.FGJSBBase()
-    level, logger = base.debug_lvl, jsbsim.get_logger()
-    base.debug_lvl = 0
-    jsbsim.set_logger(jsbsim.DefaultLogger(jsbsim.LogLevel.ERROR))
-    yield
-    jsbsim.set_logger(logger)
-    base.debug_lvl = level
-
-
 def fly_jsbsim(rate_hz):
     """The glider in JSBSim at ``rate_hz`` (its default integrators, J2 gravity); the
     surfaces are set before each step to their value at the step's end (as
