@@ -237,9 +237,9 @@ class Component(eqx.Module):
         elif kind == "aerosurface_scale":
             (in_min, in_max), (out_min, out_max) = self.domain, self.range
             if self.zero_centered:
-                out = jnp.where(
-                    x == 0, 0.0, jnp.where(x > 0, x / in_max * out_max, x / in_min * out_min)
-                )
+                # JSBSim's x == 0 case (output 0) is the limit of both sides: no branch of
+                # its own, whose zero slope would make a trim about 0 undetermined.
+                out = jnp.where(x >= 0, x / in_max * out_max, x / in_min * out_min)
             else:
                 out = out_min + (x - in_min) / (in_max - in_min) * (out_max - out_min)
             out = out * self.gain(env)
