@@ -7,7 +7,9 @@ the file (table values, gains, masses). Inputs are JSBSim's pilot-command proper
 FCS components: the static ones and, in continuous time with their states in the model's
 state (``state.engine["fcs"]``), filters, integrators, PIDs (``kd`` on ``<pvdot>``),
 actuators and kinematic transitions (`SUPPORTED_COMPONENTS`; see `DynamicComponent`).
-Not yet: propulsion, sensors and the other components of `UNSUPPORTED_COMPONENTS`,
+Propulsion: turbine engines with direct thrusters, their spools as continuous states
+(``state.engine["engines"]``; `SUPPORTED_ENGINES`, `SUPPORTED_THRUSTERS`). Not yet: other
+engines and thrusters, sensors and the other components of `UNSUPPORTED_COMPONENTS`,
 ground reactions. Everything not supported is refused with the file, the element and its
 line.
 
@@ -43,3 +45,8 @@ from ._model import STATE_PROPERTIES as STATE_PROPERTIES
 from ._model import JSBSimInputs as JSBSimInputs
 from ._model import JSBSimModel as JSBSimModel
 from ._model import load as load
+from ._propulsion import SUPPORTED_ENGINES as SUPPORTED_ENGINES
+from ._propulsion import SUPPORTED_THRUSTERS as SUPPORTED_THRUSTERS
+from ._propulsion import UNSUPPORTED_ENGINES as UNSUPPORTED_ENGINES
+from ._propulsion import UNSUPPORTED_THRUSTERS as UNSUPPORTED_THRUSTERS
+from ._propulsion import Turbine as Turbine

@@ -59,9 +59,10 @@ from ._aerodynamics import (
     metrics_properties,
 )
 from ._fcs import TRACKING_GAIN, DynamicComponent
-from ._functions import Environment, Property, check_graph, read_path
+from ._functions import Environment, Property, check_graph, normalise, read_path
 from ._initial import initial_keywords
 from ._parse import Parsed, aircraft_file, parse
+from ._propulsion import SpoolValue, Turbine, density_altitude_ft, indexed, parse_engines
 
 FT = 0.3048  # m
 SLUG = 14.593902937206364  # kg (= lbf s²/ft)
@@ -111,6 +112,8 @@ STATE_PROPERTIES = (
     "velocities/q-rad_sec",
     "velocities/r-rad_sec",
     "atmosphere/rho-slugs_ft3",
+    "atmosphere/sigma",
+    "atmosphere/density-altitude",
     "position/h-sl-ft",
     "position/h-agl-ft",
     "attitude/phi-rad",
@@ -161,12 +164,14 @@ class JSBSimInputs(eqx.Module):
     ``fcs`` (the value of every property its FCS components define, e.g.
     ``fcs/elevator-pos-rad``) and ``aero`` (the aerodynamic-state properties the model
     computed for the functions: ``aero/cl-squared`` and, unless ``alphadot='refuse'``,
-    ``aero/alphadot-rad_sec``, ``aero/betadot-rad_sec``), JSBSim's units. ``throttle``:
-    ``fcs/throttle-cmd-norm``."""
+    ``aero/alphadot-rad_sec``, ``aero/betadot-rad_sec``) and ``propulsion`` (each engine's
+    ``propulsion/engine[i]/n1``, ``n2`` (%) and ``thrust-lbs`` (lbf); engine 0 without
+    ``[0]``), JSBSim's units. ``throttle``: ``fcs/throttle-cmd-norm`` (engine 0's)."""
 
     commands: dict
     fcs: dict
     aero: dict = eqx.field(default_factory=dict)
+    propulsion: dict = eqx.field(default_factory=dict)
 
     @property
     def throttle(self):
@@ -228,8 +233,9 @@ def _fcs_definitions(p: Parsed) -> dict:
 class JSBSimModel(AbstractModel):
     """A JSBSim aircraft flown on jaxaero's sequential 6-DoF equations (`load` builds it).
 
-    **In flight only**: no ground reactions (contacts are not read), no propulsion
-    (engines are refused, or ignored with ``load(..., without_propulsion=True)``). State:
+    **In flight only**: no ground reactions (contacts are not read). Propulsion: turbine
+    engines with direct thrusters (below); other engines are refused, or every engine is
+    ignored with ``load(..., without_propulsion=True)``. State:
     ``jaxaero.SixDofState``. Inputs: a dict keyed by JSBSim property names
     (``input_names``: the pilot commands ``fcs/elevator-cmd-norm``, ``fcs/aileron-cmd-norm``
     …, the file's declared ``<property value=...>``, and surface positions that no
@@ -266,7 +272,7 @@ class JSBSimModel(AbstractModel):
     1-D array per component (keyed by the property its name defines, e.g.
     ``"fcs/elevator-actuator"``; a second-order filter has 2 numbers, an actuator one per
     lag, rate limit and hysteresis, the others 1); ``engine`` is None for an aircraft
-    without them. Other keys of that dict are left for engine states. ``dynamic`` lists
+    without them and without engines. ``dynamic`` lists
     the components. ``initial_state`` and ``initial_state_from_jsbsim`` put them at rest
     for the default inputs (calm air, t = 0); `fcs_at_rest` for any inputs, wind and time
     (integrals kept). JSBSim instead starts filters, integrals and kinematic transitions at
@@ -277,6 +283,26 @@ class JSBSimModel(AbstractModel):
     the trimmed inputs (`trim_state`). Where a
     loop of properties runs through filters (``rest_loop`` names it), there is no
     one-pass rest: the states start at 0 and `fcs_at_rest` and trim are refused.
+
+    **Propulsion.** Each ``<engine>`` with a ``turbine_engine`` and a ``direct`` thruster
+    (`Turbine`, equations in ``jaxaero.jsbsim._propulsion``) is running from the start (as
+    JSBSim after ``propulsion/set-running = -1``; no start, cut-off, stall or starvation)
+    and adds its thrust along the thruster's orientation at the thruster's location (the
+    moment about the c.g.). Its spools are continuous states,
+    ``state.engine["engines"][prefix] = (N1, N2)`` (%), ``prefix`` ``propulsion/engine`` for
+    engine 0, ``propulsion/engine[i]`` for the others (`engines` lists them), following
+    JSBSim's targets at its spool rates (its per-frame ``Seek`` in continuous time, with the
+    tracking gain of ``load``). Their inputs are ``fcs/throttle-cmd-norm[i]`` (engine 0:
+    ``fcs/throttle-cmd-norm``; one command per engine, as JSBSim's), which set
+    ``fcs/throttle-pos-norm[i]`` unless the FCS does; ``propulsion/engine[i]/n1``, ``n2``,
+    ``thrust-lbs`` and the engine file's ``IdleThrust``, ``MilThrust`` … are properties the
+    functions and components may read, and ``JSBSimInputs.propulsion`` reports them
+    (``trajectory.inputs.propulsion["propulsion/engine/thrust-lbs"]``). The spools start
+    at rest for the inputs (`state_from`, `fcs_at_rest`), as JSBSim's do on the first frame
+    after ``run_ic``. Fuel is not burnt: the tanks keep their initial contents (JSBSim
+    with ``propulsion/fuel_freeze``). `propulsion_properties` evaluates the engines at
+    given JSBSim properties. Trim: the unknowns include ``fcs/throttle-cmd-norm``, applied
+    to every engine (`trim_inputs`), and ``result.state`` has the spools at rest.
     """
 
     aircraft: Aircraft
@@ -343,6 +369,8 @@ class JSBSimModel(AbstractModel):
             "velocities/q-rad_sec": omega_eb_b[1],
             "velocities/r-rad_sec": omega_eb_b[2],
             "atmosphere/rho-slugs_ft3": ctx.air.density / (SLUG / FT**3),
+            "atmosphere/sigma": ctx.air.density / self.atmosphere(0.0).density,
+            "atmosphere/density-altitude": density_altitude_ft(ctx.air.density),
             "position/h-sl-ft": h,
             "position/h-agl-ft": h,
             "attitude/phi-rad": roll,
@@ -357,6 +385,12 @@ class JSBSimModel(AbstractModel):
 
     # -- dynamics -----------------------------------------------------------------------
     @property
+    def engines(self) -> tuple:
+        """The engines (`Turbine`, each the definition of its ``thrust-lbs``), in order."""
+        found = [d for d in self.aircraft.aero.fcs.values() if isinstance(d, Turbine)]
+        return tuple(sorted(found, key=lambda e: e.index))
+
+    @property
     def dynamic(self) -> tuple:
         """``(property, component)`` of each FCS component with a state, by property."""
         return tuple(
@@ -367,24 +401,35 @@ class JSBSimModel(AbstractModel):
             )
         )
 
-    def _fcs_given(self, state: SixDofState, rest: bool) -> dict:
-        """The FCS states as environment values (``rest``: only the integrals)."""
-        dynamic = self.dynamic
-        if not dynamic:
-            return {}
-        states = self._check_fcs_states(state)
-        return {c.key: states[k] for k, c in dynamic if not rest or c.integrating}
+    def _given(self, state: SixDofState, rest: str) -> dict:
+        """The FCS and engine states as environment values; ``rest="all"``: only the FCS
+        integrals (the rest at rest), ``"engines"``: the FCS states, no engine states."""
+        out = {}
+        if self.dynamic:
+            states = self._check_states(state, "fcs")
+            out.update(
+                {c.key: states[k] for k, c in self.dynamic if rest != "all" or c.integrating}
+            )
+        if self.engines and not rest:
+            states = self._check_states(state, "engines")
+            out.update({e.key: states[e.prefix] for e in self.engines})
+        return out
 
-    def _check_fcs_states(self, state: SixDofState) -> dict:
-        """``state.engine["fcs"]``, refused unless it holds this model's FCS states."""
-        held = state.engine.get("fcs") if isinstance(state.engine, dict) else None
-        want = {k: (c.size,) for k, c in self.dynamic}
+    def _check_states(self, state: SixDofState, which: str) -> dict:
+        """``state.engine[which]`` (``"fcs"`` or ``"engines"``), refused unless it holds
+        this model's states."""
+        held = state.engine.get(which) if isinstance(state.engine, dict) else None
+        if which == "fcs":
+            want = {k: (c.size,) for k, c in self.dynamic}
+        else:
+            want = {e.prefix: (e.size,) for e in self.engines}
         have = None if held is None else {k: jnp.shape(v) for k, v in held.items()}
         if have != want:
+            what = "FCS" if which == "fcs" else "engine"
             raise ValueError(
-                f"{self.file!r}: the state must hold the FCS states in state.engine['fcs'] "
-                f"({want}); it holds {have}. Build it with initial_state(...) or "
-                "initial_state_from_jsbsim(...)."
+                f"{self.file!r}: the state must hold the {what} states in "
+                f"state.engine[{which!r}] ({want}); it holds {have}. Build it with "
+                "initial_state(...) or initial_state_from_jsbsim(...)."
             )
         return held
 
@@ -393,10 +438,12 @@ class JSBSimModel(AbstractModel):
         rates = {"alpha": alpha_dot, "beta": beta_dot}
         return {k: rates[w] * scale for k, (w, scale) in RATE_PROPERTIES.items()}
 
-    def _evaluate(self, t, state: SixDofState, wind, controls, rest: bool = False):
-        """One evaluation; the last element of ``tr.aux`` is the FCS states' rates, or with
-        ``rest`` (the FCS states other than integrals left out, i.e. at rest), their rest
-        values.
+    def _evaluate(self, t, state: SixDofState, wind, controls, rest: str = ""):
+        """One evaluation; the last element of ``tr.aux`` is the rates of the FCS and
+        engine states (``{"fcs": ..., "engines": ...}``, the keys the model has), or with
+        ``rest="all"`` (the FCS states other than integrals and the engine states left
+        out, i.e. at rest) their rest values; ``rest="engines"``: the FCS states as given,
+        the engines' rest values.
 
         Order: the forces (the lift axes first, then ``aero/cl-squared``, then the other
         axes), the translational equations, α̇ and β̇ from them (``alphadot='model'``),
@@ -404,15 +451,16 @@ class JSBSimModel(AbstractModel):
         (``forces_read_rates``), the forces are evaluated first with α̇ = β̇ = 0 and again
         with the α̇, β̇ of that first pass (see `load`)."""
         commands = self._commands(controls(t, state))
-        given = self._fcs_given(state, rest)
+        given = self._given(state, rest)
         dcm_o_abar = dcm_from_quat_normalized(state.q_o_abar)
         dcm_b_a = dcm_b_abar(state.alpha, state.beta)
         dcm_b_o = matmul3_nt(dcm_b_a, dcm_o_abar)
         q_o_b = quat_mul(quat_mul(state.q_o_abar, quat_z(-state.beta)), quat_y(state.alpha))
         aero = self.aircraft.aero
         definitions = {**aero.functions, **aero.fcs}
+        engines = self.engines
         model_rates = self.alphadot == "model"
-        two_pass = model_rates and self.forces_read_rates[1 if rest else 0]
+        two_pass = model_rates and self.forces_read_rates[1 if rest == "all" else 0]
 
         def environment(ctx, rates: dict):
             omega_eb_b = state.body_rates - matvec3(dcm_b_o, ctx.earth_rate_o)
@@ -426,7 +474,8 @@ class JSBSimModel(AbstractModel):
 
         def forces(env):
             force_rp, force_cg = aero.evaluate_forces(env)
-            return force_rp, (force_rp + force_cg) * LBF
+            thrust = sum((e.force_moment(env)[0] for e in engines), jnp.zeros(3))
+            return force_rp, (force_rp + force_cg + thrust) * LBF
 
         zero = jnp.zeros_like(state.alpha)
         first_rates = {}
@@ -456,15 +505,26 @@ class JSBSimModel(AbstractModel):
                 force_b = new_force_b
             else:  # exact: the forces do not read them
                 env.values.update(values)
-        moment_b = aero.evaluate_moments(env, force_rp) * (LBF * FT)
+        moment = aero.evaluate_moments(env, force_rp)
+        moment = moment + sum((e.force_moment(env)[1] for e in engines), jnp.zeros(3))
+        moment_b = moment * (LBF * FT)
         fcs = {k: env.get(k) for k in aero.fcs}
-        if rest:
-            extra = {k: c.rest_state(env, given.get(c.key)) for k, c in self.dynamic}
-        else:
-            extra = {k: c.derivative(given[c.key], env) for k, c in self.dynamic}
+        extra = {}
+        if self.dynamic and rest == "all":
+            extra["fcs"] = {k: c.rest_state(env, given.get(c.key)) for k, c in self.dynamic}
+        elif self.dynamic:
+            extra["fcs"] = {k: c.derivative(given[c.key], env) for k, c in self.dynamic}
+        if engines and rest:
+            extra["engines"] = {e.prefix: e.rest_state(env) for e in engines}
+        elif engines:
+            extra["engines"] = {e.prefix: e.derivative(given[e.key], env) for e in engines}
         computed = ("aero/cl-squared", *RATE_PROPERTIES)
+        published = [e.function(n) for e in engines for n in ("n1", "n2", "thrust-lbs")]
         applied = JSBSimInputs(
-            commands, fcs, {k: env.values[k] for k in computed if k in env.values}
+            commands,
+            fcs,
+            {k: env.values[k] for k in computed if k in env.values},
+            {k: env.get(k) for k in published},
         )
         return (
             dcm_b_a,
@@ -475,7 +535,7 @@ class JSBSimModel(AbstractModel):
     def vector_field(self, t, state: SixDofState, wind, controls) -> SixDofState:
         dcm_b_a, _, tr = self._evaluate(t, state, wind, controls)
         _, moment_b, omega_ob_b, _, _, rates = tr.aux
-        extra = {"fcs": rates} if self.dynamic else None
+        extra = rates or None
         return sequential_derivative(self, state, tr, dcm_b_a, moment_b, omega_ob_b, extra)
 
     def outputs(self, t, state: SixDofState, wind, controls) -> Outputs:
@@ -499,27 +559,62 @@ class JSBSimModel(AbstractModel):
         )
 
     def state_from(self, condition: InitialCondition) -> SixDofState:
-        """The state at ``condition``; the FCS states at rest for the default inputs (calm
-        air, t = 0; at 0 where the FCS has a loop through filters, see `fcs_at_rest`)."""
+        """The state at ``condition``; the FCS and engine states at rest for the default
+        inputs (calm air, t = 0; where the FCS has a loop through filters, its states at 0
+        and the engines at rest for them, see `fcs_at_rest`)."""
         c = condition
         state = SixDofState(c.position, c.airspeed, c.q_o_abar, c.alpha, c.beta, c.omega_ib_b)
-        if not self.dynamic:
+        if not self.dynamic and not self.engines:
             return state
-        zeros = {k: jnp.zeros((comp.size,), c.airspeed.dtype) for k, comp in self.dynamic}
-        state = dataclasses.replace(state, engine={"fcs": zeros})
+        dtype = c.airspeed.dtype
+        extra = {}
+        if self.dynamic:
+            extra["fcs"] = {k: jnp.zeros((comp.size,), dtype) for k, comp in self.dynamic}
+        if self.engines:
+            extra["engines"] = {e.prefix: jnp.zeros((e.size,), dtype) for e in self.engines}
+        state = dataclasses.replace(state, engine=extra)
         if self.rest_loop:
-            return state
+            return self._engines_at_rest(state, lambda t, y: {}, Calm(), 0.0)
         return self.fcs_at_rest(state, {})
 
+    def propulsion_properties(self, properties: dict) -> dict:
+        """The engines' forces at given JSBSim property values, without integration (to
+        check the engine models along a JSBSim flight): ``properties`` (JSBSim's names,
+        ``[0]`` optional) gives each engine's ``propulsion/engine[i]/n1`` and ``n2`` and
+        what the engines read (``fcs/throttle-pos-norm[i]``, ``velocities/mach``,
+        ``atmosphere/density-altitude``, …). Returns each ``propulsion/engine[i]/
+        thrust-lbs`` and the total ``forces/fb[xyz]-prop-lbs`` (body axes, lbf) and
+        ``moments/[lmn]-prop-lbsft`` (about the c.g., lbf ft), as JSBSim names them."""
+        given = {normalise(k): jnp.asarray(v) for k, v in properties.items()}
+        for e in self.engines:
+            given[e.key] = jnp.stack([given[e.function("n1")], given[e.function("n2")]])
+        aero = self.aircraft.aero
+        env = Environment(given, {**aero.functions, **aero.fcs})
+        out = {e.function("thrust-lbs"): env.get(e.function("thrust-lbs")) for e in self.engines}
+        force = sum((e.force_moment(env)[0] for e in self.engines), jnp.zeros(3))
+        moment = sum((e.force_moment(env)[1] for e in self.engines), jnp.zeros(3))
+        out.update({f"forces/fb{a}-prop-lbs": force[i] for i, a in enumerate("xyz")})
+        out.update({f"moments/{a}-prop-lbsft": moment[i] for i, a in enumerate("lmn")})
+        return out
+
+    def _engines_at_rest(self, state, controls, wind, t) -> SixDofState:
+        if not self.engines:
+            return state
+        _, _, tr = self._evaluate(t, state, wind, controls, rest="engines")
+        dtype = state.airspeed.dtype
+        engines = {k: jnp.asarray(v, dtype) for k, v in tr.aux[-1]["engines"].items()}
+        return dataclasses.replace(state, engine={**state.engine, "engines": engines})
+
     def fcs_at_rest(self, state: SixDofState, controls, wind=None, t=0.0) -> SixDofState:
-        """``state`` with its FCS states at rest (their rates 0) for ``controls`` (a dict of
-        inputs, a `JSBSimInputs` or ``(t, state) -> dict``) at time ``t`` in ``wind``
-        (default calm air): filters and actuators at their steady state for their input,
-        kinematic transitions at their target; the integrals of ``pid`` and ``integrator``
-        are kept as they are in ``state`` (they have no rest). Exact for feed-forward
-        chains of components (evaluated at rest one after another); refused where a loop
-        of properties runs through filters (``rest_loop``)."""
-        if not self.dynamic:
+        """``state`` with its FCS and engine states at rest (their rates 0) for
+        ``controls`` (a dict of inputs, a `JSBSimInputs` or ``(t, state) -> dict``) at time
+        ``t`` in ``wind`` (default calm air): filters and actuators at their steady state
+        for their input, kinematic transitions at their target, spools at their targets
+        for the throttle; the integrals of ``pid`` and ``integrator`` are kept as they are
+        in ``state`` (they have no rest). Exact for feed-forward chains of components
+        (evaluated at rest one after another); refused where a loop of properties runs
+        through filters (``rest_loop``)."""
+        if not self.dynamic and not self.engines:
             return state
         if self.rest_loop:
             raise ValueError(
@@ -534,13 +629,19 @@ class JSBSimModel(AbstractModel):
                 return given
 
         wind = Calm() if wind is None else wind
-        _, _, tr = self._evaluate(t, state, wind, controls, rest=True)
-        states = {k: jnp.asarray(v, state.airspeed.dtype) for k, v in tr.aux[-1].items()}
-        return dataclasses.replace(state, engine={"fcs": states})
+        _, _, tr = self._evaluate(t, state, wind, controls, rest="all")
+        dtype = state.airspeed.dtype
+        states = {
+            which: {k: jnp.asarray(v, dtype) for k, v in values.items()}
+            for which, values in tr.aux[-1].items()
+        }
+        return dataclasses.replace(state, engine=states)
 
     def check_state(self, state: SixDofState) -> SixDofState:
         if self.dynamic:
-            self._check_fcs_states(state)
+            self._check_states(state, "fcs")
+        if self.engines:
+            self._check_states(state, "engines")
         q = check_unit_quaternion(state.q_o_abar, "q_o_abar")
         v = check_airspeed(state.airspeed, self.min_airspeed, type(self).__name__)
         b = eqx.error_if(
@@ -572,10 +673,22 @@ class JSBSimModel(AbstractModel):
             used = [n for n in names if n in self.reads and n in self.input_names]
             if used:
                 out[used[0]] = 0.0
+        if self._throttles():
+            out["fcs/throttle-cmd-norm"] = 0.5
         return out
 
+    def _throttles(self) -> tuple:
+        """Each engine's throttle command that is an input of the model."""
+        names = (indexed("fcs/throttle-cmd-norm", e.index) for e in self.engines)
+        return tuple(n for n in names if n in self.input_names)
+
     def trim_inputs(self, values) -> dict:
-        return {n: values[n] for n in self.trim_unknowns()}
+        """The trim's inputs: the trimmed throttle (``fcs/throttle-cmd-norm``) is every
+        engine's (as JSBSim's trim sets them all)."""
+        out = {n: values[n] for n in self.trim_unknowns()}
+        if "fcs/throttle-cmd-norm" in out:
+            out.update({n: out["fcs/throttle-cmd-norm"] for n in self._throttles()})
+        return out
 
     def trim_state(self, t, state, inputs, wind) -> SixDofState:
         """``state`` with the FCS at rest for the trimmed ``inputs`` (`fcs_at_rest`;
@@ -610,18 +723,34 @@ class JSBSimModel(AbstractModel):
         commands the two agree.
         """
         state = self.initial_state(**initial_keywords(self, ic), wind=wind)
-        if self.dynamic and not self.rest_loop and (controls is not None or wind is not None):
+        if controls is None and wind is None:
+            return state
+        if self.rest_loop:
+            given = {} if controls is None else controls
+            call = given if callable(given) else (lambda t, y: given)
+            return self._engines_at_rest(state, call, Calm() if wind is None else wind, 0.0)
+        if self.dynamic or self.engines:
             state = self.fcs_at_rest(state, {} if controls is None else controls, wind)
         return state
 
 
-def _refuse_engines(p: Parsed, without_propulsion: bool) -> None:
-    if p.engines and not without_propulsion:
-        e = p.engines[0]
-        raise ValueError(
-            f"{e.where}: the aircraft has {len(p.engines)} engine(s); jaxaero.jsbsim has no "
-            "propulsion yet. load(..., without_propulsion=True) flies it without thrust."
-        )
+_STATEFUL = (DynamicComponent, Turbine, SpoolValue)
+
+
+def _engine_inputs(engines, definitions: dict, reads: dict, inputs: dict, aliases: dict):
+    """Each engine's throttle command as an input (engine 0's is a pilot command already)
+    and its position ``fcs/throttle-pos-norm[i]`` equal to it unless the FCS sets it
+    (``FGFCS::Run``); the same for the mixture where something reads its position."""
+    for e in engines:
+        for what, default in (("throttle", 0.0), ("mixture", 1.0)):
+            cmd = indexed(f"fcs/{what}-cmd-norm", e.index)
+            pos = indexed(f"fcs/{what}-pos-norm", e.index)
+            if what == "mixture" and pos not in reads:
+                continue
+            if cmd not in definitions and cmd not in inputs:
+                inputs[cmd] = default
+            if pos not in definitions:
+                aliases[pos] = Alias(cmd, where=e.where)
 
 
 def load(
@@ -649,14 +778,17 @@ def load(
       exact where no force axis reads them, else from a second pass of the forces (see
       `JSBSimModel`; JSBSim uses last frame's); ``"zero"``: they are 0, i.e. the terms that
       use them are dropped; ``"refuse"``: a file that reads them is refused.
-    - ``without_propulsion``: an aircraft with ``<engine>``s is refused unless this is
-      true; then it flies with no thrust (its tanks still weigh their initial contents).
+    - ``without_propulsion``: if true, the ``<engine>``s are not read and the aircraft
+      flies with no thrust (its tanks still weigh their initial contents); default false:
+      turbine engines with direct thrusters are modelled (see `JSBSimModel`), any other
+      engine or thruster is refused.
     - ``tracking_gain`` (1/s, default ``TRACKING_GAIN`` = 100): the gain ``k`` with which
       rate-limited actuators, kinematic transitions and hysteresis follow their target in
       continuous time (``x' = clip(k (v - x), -rate, rate)``; JSBSim limits per frame).
       Within ``rate/k`` of the target the motion is an exponential approach of time
       constant ``1/k`` instead of JSBSim's one-frame stop; a larger ``k`` is closer to
-      JSBSim and bounds an explicit solver's step to about ``3/k``.
+      JSBSim and bounds an explicit solver's step to about ``3/k``. The turbines' spools
+      follow their targets with the same gain (JSBSim's ``Seek``).
 
     Read: metrics, mass balance (empty weight, c.g., inertia with products, point masses,
     tanks at their contents), aerodynamics (every axis, the function operators of
@@ -668,15 +800,24 @@ def load(
     (with ``<trigger>``), ``pid`` (``kd`` only with ``<pvdot>``), ``actuator`` (lag, rate
     limits, deadband, hysteresis, bias, clip) and ``kinematic`` (see `JSBSimModel`).
     Systems named by ``file=`` are read from the aircraft's ``Systems`` folder or
-    ``<root>/systems``. Ground reactions are not read: in flight only. Everything else
-    (sensors, ``<delay>``, ...) is refused with a one-line ``ValueError`` naming the file,
-    the element and its line.
+    ``<root>/systems``. Propulsion: ``turbine_engine``s (``FGTurbine``'s running phase:
+    spool dynamics, idle/military/augmented thrust from the engine file's ``IdleThrust``,
+    ``MilThrust``, ``AugThrust`` functions, ``bleed``, ``augmented`` with ``augmethod``
+    0, 1, 2, the ``N1SpoolUp`` … functions or JSBSim's default spool rates from
+    ``bypassratio``) with ``direct`` thrusters (location, ``orient`` or ``pointing``, a
+    reverser angle the FCS sets), engine and thruster files read from the aircraft's
+    ``Engines`` folder or ``<root>/engine``; running from the start, no fuel burn
+    (``tsfc``, ``atsfc`` are read and unused; tanks keep their contents), no water
+    injection (refused). Piston, turboprop, rocket and electric engines, propellers,
+    nozzles and rotors are refused (``load(..., without_propulsion=True)`` flies such an
+    aircraft without thrust). Ground reactions are not read: in flight only. Everything
+    else (sensors, ``<delay>``, ...) is refused with a one-line ``ValueError`` naming the
+    file, the element and its line.
     """
     if alphadot not in ("model", "zero", "refuse"):
         raise ValueError(f"load: alphadot must be 'model', 'zero' or 'refuse'; got {alphadot!r}.")
     path = aircraft_file(name_or_path, root)
     p = parse(path, root)
-    _refuse_engines(p, without_propulsion)
     weight, cg, inertia = mass_properties(p)
     aero = build_aerodynamics(p, cg)
     if not tracking_gain > 0:
@@ -687,9 +828,16 @@ def load(
         for c in p.components
     ]
     fcs = _fcs_definitions(p)
+    engines, engine_definitions = (), {}
+    if p.engines and not without_propulsion:
+        engines, engine_definitions = parse_engines(
+            p.engines, Path(p.file).parent, p.root, cg, set(fcs), gain
+        )
+    fcs.update(engine_definitions)
     definitions = {**aero.functions, **fcs}
     reads = external_reads(definitions)
     inputs, aliases = _inputs_and_aliases(p, definitions, reads)
+    _engine_inputs(engines, definitions, reads, inputs, aliases)
     fcs.update(aliases)
     definitions.update(aliases)
     available = set(STATE_PROPERTIES) | set(inputs) | set(metrics_properties(p))
@@ -718,12 +866,13 @@ def load(
         for c in fcs.values()
         if isinstance(c, DynamicComponent)
     }
+    rates.update({f"{e.prefix} (its spool rates)": _Reads(tuple(e.rate_reads())) for e in engines})
 
     def given_state(d):
-        return d.output_reads() if isinstance(d, DynamicComponent) else d.reads()
+        return d.output_reads() if isinstance(d, _STATEFUL) else d.reads()
 
     def at_rest(d):
-        return d.rest_reads() if isinstance(d, DynamicComponent) else d.reads()
+        return d.rest_reads() if isinstance(d, _STATEFUL) else d.reads()
 
     check_graph({**definitions, **rates}, available, given_state, unknown)
     rest_loop = ""

@@ -81,6 +81,7 @@ class Parsed:
     fcs_functions: dict  # functions of the FCS/systems: name -> Function
     declared: dict  # <property value=...> of FCS/systems: name -> value
     has_fcs: bool = False
+    root: Path | None = None  # JSBSim's root folder (for engine files), if known
 
 
 def aircraft_file(name_or_path, root) -> Path:
@@ -351,4 +352,5 @@ def parse(path: Path, root, *, aerodynamics_only: bool = False) -> Parsed:
         fcs_functions=fcs_functions,
         declared=declared,
         has_fcs=bool(sections),
+        root=root_path,
     )
