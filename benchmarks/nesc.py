@@ -20,16 +20,34 @@ NASA's, longitudinally only (bank, β, aileron, rudder 0: on the rotating Earth 
 residual of ~1e-4 stays, so the references drift in yaw and roll, and so does this), at
 335.1594 KTAS (the references' first rows), 10 013 ft, course 45° over KFFA. 11: SAS off,
 180 s; 13.1: SAS and autopilot on, altitude command +100 ft at 5 s; 13.2: KEAS command -5 kt
-at 5 s (20 s, the shortest reference). rtol = atol = 1e-12; 1e-9 for the F-16.
+at 5 s (20 s, the shortest reference). 15, 16 (no reference data here; compared as the
+others where a folder ``Atmos_15_*``/``Atmos_16_*`` with references is found, and always
+checked by what must hold, ``circle_checks``): the same F-16, trimmed so at the start the
+README gives (89.95°N 45°W flying east; 0°N 179.95°W flying north; 10 000 ft, 563.643 ft/s,
+wings level, rates relative to the Earth zero), flown 180 s by ``F16_gnc.dml`` with SAS,
+autopilot and navigator on (``circlePoleSW`` 1 / 0), KEAS command the trim's, as NASA's
+simupy-flight sets them up. rtol = atol = 1e-12; 1e-9 for the F-16.
 
 Measured 2026-12-17 on the CPU (all cases 3.6 min; position m, velocity m/s, Euler deg,
 rates deg/s, largest over the flight; "pair": the closest two references):
 11 (180 s, 35 s wall): vs sim_05 0.0062, 3.7e-5, 1.7e-5, 1.2e-5; vs sim_04 1.22, 9.1e-3,
 2.9e-3, 1.5e-3; vs sim_02 180, 3.6, 1.2, 0.011; pair (04, 05) 1.22, 9.1e-3, 2.9e-3, 1.5e-3.
-13.1: vs sim_05 0.10, 0.075, 0.15, 1.25; vs sim_04 0.73, 0.056, 0.063, 0.44; pair 0.69, 0.10,
-0.15, 1.7. 13.2: vs sim_05 0.11, 0.029, 0.015, 0.071; vs sim_04 0.72, 0.056, 0.021, 0.10;
-pair 0.67, 0.037, 0.0061, 0.076. (Feeding the law rates relative to the air instead of
-inertial ones changes 13.1/13.2 by under 2 %.)
+13.1: vs sim_05 0.033, 0.082, 0.146, 1.22; vs sim_04 0.70, 0.056, 0.070, 0.48; pair 0.69,
+0.10, 0.145, 1.7. 13.2: vs sim_05 0.033, 0.0079, 0.0021, 0.072; vs sim_04 0.70, 0.038,
+0.0063, 0.032; pair 0.67, 0.037, 0.0061, 0.076. (Feeding the law rates relative to the air
+instead of inertial ones changes 13.1/13.2 by under 2 %.) The SAS design point: 13.x set
+F16_control's ``trimmedAlpha``/``trimmedTheta`` to the trim's α, θ (``at_design_point``;
+``--design-point file`` keeps the file's 2.6538°, 0.0149° above this trim, and the SAS then
+kicks the nose up by 0.015° in the first 0.2 s; sim_05's pitch stays within 1e-4° for 5 s,
+sim_04's drops 0.005°: 13.2 Euler vs sim_05 0.0152°, vs sim_04 0.021°; 13.1 position vs
+sim_05 0.10 m).
+15 (180 s, 39 s wall, ``--case 15 --case 16``): the navigator's offset from its 3-nmi circle
+largest 155 m, 131.4 … 131.8 m outside after 60 s (no integral action; see
+tests/test_nesc_gnc.py), altitude range 6.1 ft, bank −28.08 … −28.03° after 60 s; one
+date-line crossing, ECEF steps equal speed × dt to 1.2e-3 m; the twin started at 135°E
+(WGS-84 is symmetric about its axis) equal to it, turned 180° about z, to 1.4e-7 m and
+5e-8°. 16 (38 s wall): offset largest 180 m, 126.5 … 137.3 m after 60 s, altitude range
+5.6 ft, bank −28.5 … −27.8°; two date-line crossings, ECEF steps to 2.3e-5 m.
 """
 
 import argparse
@@ -53,8 +71,10 @@ import jaxaero as ja  # noqa: E402
 FT, DEG, KT, SLUG = 0.3048, math.pi / 180.0, 1852.0 / 3600.0, 14.5939029
 FOLDERS = {"1": "Atmos_01", "2": "Atmos_02", "3": "Atmos_03", "4": "Atmos_04", "5": "Atmos_05",
            "6": "Atmos_06", "7": "Atmos_07", "8": "Atmos_08", "9": "Atmos_09", "10": "Atmos_10",
-           "11": "Atmos_11", "13.1": "Atmos_13p1", "13.2": "Atmos_13p2"}  # fmt: skip
-KFFA = (36.01916667 * DEG, -75.67444444 * DEG)
+           "11": "Atmos_11", "13.1": "Atmos_13p1", "13.2": "Atmos_13p2", "15": "Atmos_15",
+           "16": "Atmos_16"}  # fmt: skip
+KFFA_DEG = (36.01916667, -75.67444444)
+DESIGN_POINT = "trim"  # 13.x: the SAS design point ("trim" or the "file"'s); --design-point
 
 
 def ecef(lat_deg, lon_deg, alt_ft):
@@ -186,16 +206,24 @@ def simple_case(case, data, refs):
     return model, y0, wind, None, 30.0, 1e-12, None
 
 
-def f16_case(case, data, refs):
-    """(model, y0, wind, controls, t1, rtol, jump_ts) of cases 11, 13.1, 13.2."""
-    f16 = data / "models" / "F16_package" / "F16_S119_source"
+F16_DIR = ("models", "F16_package", "F16_S119_source")
+# Cases 15 and 16 (README): start, altitude (ft), true airspeed (ft/s), course (deg), navigator.
+CIRCLES = {"15": (89.95, -45.0, 10000.0, 563.643, 90.0, 1.0),
+           "16": (0.0, -179.95, 10000.0, 563.643, 0.0, 0.0)}  # fmt: skip
+
+
+def f16_trimmed(data, latitude, longitude, altitude_ft, airspeed, course_deg, law="F16_control"):
+    """The DAVE-ML F-16 (c.g. 25 % MAC) on WGS-84 (origin at the start), trimmed as NASA's,
+    longitudinally only; returns (model, trim result, the law's commands that give the trim's
+    inputs with SAS and autopilot off, the trim's KEAS as the law sees it)."""
+    f16 = data.joinpath(*F16_DIR)
     craft = ja.aircraft.from_daveml(aero=f16 / "F16_aero.dml", propulsion=f16 / "F16_prop.dml",
                                     inertia=f16 / "F16_inertia.dml",
                                     inertia_inputs={"CG_PCT_MAC": 25.0})  # fmt: skip
-    earth = ja.WGS84(origin_latitude=KFFA[0], origin_longitude=KFFA[1])
-    model, altitude_ft = ja.SixDofSequential(craft, earth=earth), 10013.0
+    earth = ja.WGS84(origin_latitude=latitude * DEG, origin_longitude=longitude * DEG)
+    model = ja.SixDofSequential(craft, earth=earth)
     # Longitudinal trim only, as NASA's (see above): the lateral residual stays, ~1e-4.
-    r = ja.trim(model, airspeed=335.1594 * KT, altitude=altitude_ft * FT, course=45.0 * DEG,
+    r = ja.trim(model, airspeed=airspeed, altitude=altitude_ft * FT, course=course_deg * DEG,
                 hold={"bank": 0.0, "beta": 0.0, "aileron": 0.0, "rudder": 0.0},
                 throw=False)  # fmt: skip
     u = r.inputs
@@ -203,10 +231,23 @@ def f16_case(case, data, refs):
     # The law with SAS and autopilot off: el = -25 (longStkTrim + longStk) deg, PWR = 100
     # (throttleTrim + throttle) %, ail = -21.5 latStk, rdr = -30 pedal + 0.008 ail (deg).
     base = dict(throttle=0.0, longStk=0.0, latStk=-ail / 21.5, pedal=(0.008 * ail - rdr) / 30.0,
-                latOffset=0.0, throttleTrim=float(u.throttle), longStkTrim=-el / 25.0,
-                baseChiCmd=45.0, altCmd=altitude_ft, sasOn=0.0, apOn=0.0)  # fmt: skip
-    probe = ja.controls.from_daveml(f16 / "F16_control.dml", model, commands={**base, "keasCmd": 0})
-    keas = float(probe.law_inputs(0.0, r.state)["Vequiv"])  # the trim's KEAS, as the law sees it
+                throttleTrim=float(u.throttle), longStkTrim=-el / 25.0, altCmd=altitude_ft,
+                sasOn=0.0, apOn=0.0)  # fmt: skip
+    if law == "F16_control":
+        base.update(latOffset=0.0, baseChiCmd=course_deg)
+    else:
+        base.update(circlePoleSW=1.0)
+    probe = ja.controls.from_daveml(f16 / f"{law}.dml", model, commands={**base, "keasCmd": 0})
+    keas = float(probe.law_inputs(0.0, r.state)["Vequiv"])
+    return model, r, base, keas
+
+
+def f16_case(case, data, refs):
+    """(model, y0, wind, controls, t1, rtol, jump_ts) of cases 11, 13.1, 13.2, 15, 16."""
+    f16 = data.joinpath(*F16_DIR)
+    if case in CIRCLES:
+        return circle_case(case, data)
+    model, r, base, keas = f16_trimmed(data, *KFFA_DEG, 10013.0, 335.1594 * KT, 45.0)
     if case == "11":
         commands, t1, jump = {**base, "keasCmd": keas}, 180.0, None
     else:
@@ -220,7 +261,82 @@ def f16_case(case, data, refs):
 
         t1, jump = 20.0, [5.0]
     law = ja.controls.from_daveml(f16 / "F16_control.dml", model, commands=commands)
+    if case != "11" and DESIGN_POINT == "trim":
+        law = at_design_point(law, r.state)
     return model, r.state, None, law, t1, 1e-9, jump
+
+
+def at_design_point(law, state):
+    """The law with its SAS design point (``trimmedAlpha``, ``trimmedTheta``, deg) set to
+    the α and θ it reads at ``state`` (the trim), as ``throttleTrim`` and ``longStkTrim``
+    are: sim_05's SAS starts at rest (its pitch stays within 1e-4° for 5 s), while the
+    file's 2.6538° is 0.0149° above this trim's α = θ (a 1.2° elevator kick at t = 0)."""
+    seen = law.law_inputs(0.0, state)
+    c = {**law.law.constants, "trimmedAlpha": seen["alpha"], "trimmedTheta": seen["theta"]}
+    return eqx.tree_at(lambda x: x.law.constants, law, c)
+
+
+def circle_case(case, data, longitude=None):
+    """Case 15 or 16: trimmed straight and level (wings level, rates relative to the Earth
+    zero) at the start, flown 180 s by F16_gnc with SAS, autopilot and its navigator on
+    (15: ``circlePoleSW`` 1, round the North Pole; 16: 0, round 0°N 180°). ``longitude``
+    (deg) moves the start (for the twin flights: WGS-84 is symmetric about its axis)."""
+    lat, lon, alt_ft, tas_ft, course, pole = CIRCLES[case]
+    lon = lon if longitude is None else longitude
+    model, r, base, keas = f16_trimmed(data, lat, lon, alt_ft, tas_ft * FT, course, "F16_gnc")
+    s = r.state
+    y0 = model.initial_state(latitude=lat * DEG, longitude=lon * DEG, altitude=alt_ft * FT,
+                             airspeed=s.airspeed, alpha=s.alpha, beta=s.beta, bank=0.0,
+                             course=course * DEG, body_rates=(0.0, 0.0, 0.0), rates="earth",
+                             throttle=float(r.inputs.throttle))  # fmt: skip
+    commands = {**base, "sasOn": 1.0, "apOn": 1.0, "keasCmd": keas, "circlePoleSW": pole}
+    law = ja.controls.from_daveml(data.joinpath(*F16_DIR, "F16_gnc.dml"), model,
+                                  commands=commands)  # fmt: skip
+    return model, y0, None, law, 180.0, 1e-9, None
+
+
+def law_offset_ft(case, lat_deg, lon_deg):
+    """The lateral offset from the circle (ft, + outside) as F16_gnc's navigator computes it:
+    15: 60 nmi/deg (90° − latitude) − 3 nmi; 16: √(N² + E²) − 3 nmi with N = 60 nmi/deg ·
+    latitude, E = 60 nmi/deg · (degrees east of 180°) cos(latitude)."""
+    deg_ft, radius = 60.0 * 6076.12, 3.0 * 6076.12
+    if case == "15":
+        return deg_ft * (90.0 - lat_deg) - radius
+    east = np.where(lon_deg > 0.0, lon_deg - 180.0, lon_deg + 180.0)
+    return np.hypot(deg_ft * lat_deg, deg_ft * east * np.cos(np.radians(lat_deg))) - radius
+
+
+def circle_checks(case, tr, model, data, t1):
+    """What must hold of cases 15 and 16 (no reference data here): the flight on its circle
+    (the navigator's offset), at its altitude and speed, ECEF position and attitude without
+    a jump where longitude wraps, and equal to its twin started elsewhere on WGS-84's circle
+    of latitude (15: 180° further east; the Earth is symmetric about its axis)."""
+    lat, lon = np.degrees(np.asarray(tr.latitude)), np.degrees(np.asarray(tr.longitude))
+    t, r = np.asarray(tr.ts), np.asarray(tr.position_ecef)
+    offset = law_offset_ft(case, lat, lon) * FT
+    late = t >= min(60.0, 0.5 * t[-1])
+    euler = np.degrees(np.asarray(tr.euler))
+    step = np.linalg.norm(np.diff(r, axis=0), axis=1)
+    speed = np.linalg.norm(np.asarray(tr.velocity_o), axis=1)
+    chord = 0.5 * (speed[1:] + speed[:-1]) * np.diff(t)
+    wraps = int(np.sum(np.abs(np.diff(lon)) > 180.0))
+    d_euler = np.diff(np.unwrap(euler, period=360.0, axis=0), axis=0)
+    print(f"  circle offset (navigator's, m): largest {np.abs(offset).max():.1f}, "
+          f"after {t[late][0]:g} s {offset[late].min():.1f} … {offset[late].max():.1f}; "
+          f"altitude {np.ptp(np.asarray(tr.altitude) / FT):.2f} ft range; "
+          f"bank {euler[late, 2].min():.2f} … {euler[late, 2].max():.2f} deg")  # fmt: skip
+    print(f"  longitude wraps crossed: {wraps}; largest |ECEF step - speed dt| "
+          f"{np.abs(step - chord).max():.2e} m (steps {chord.min():.2f} m); largest Euler "
+          f"step {np.abs(d_euler).max():.3f} deg per {np.diff(t).max():g} s")  # fmt: skip
+    if case != "15":
+        return
+    twin_model, y0, _, law, _, rtol, _ = circle_case(case, data, longitude=135.0)
+    twin = ja.simulate(twin_model, y0, t1=t1, controls=law, ts=tr.ts, rtol=rtol, atol=rtol,
+                       max_steps=200_000)  # fmt: skip
+    rot = np.array([[-1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, 1.0]])  # 180° about z
+    dr = np.linalg.norm(np.asarray(twin.position_ecef) - r @ rot.T, axis=1).max()
+    de = (np.degrees(np.asarray(twin.euler)) - euler + 180.0) % 360.0 - 180.0
+    print(f"  twin from 135°E (180° on): position {dr:.2e} m, Euler {np.abs(de).max():.2e} deg")
 
 
 def main():
@@ -229,27 +345,42 @@ def main():
     p.add_argument("--case", action="append", help="e.g. 11 or 13.1 (repeatable; default all)")
     p.add_argument("--json", type=pathlib.Path)
     p.add_argument("--t1", type=float, help="shorten every flight to this end time, s")
+    p.add_argument("--design-point", choices=("trim", "file"), default="trim",
+                   help="cases 13.x: the SAS design point α, θ at the trim (default) or the "
+                   "file's 2.6538°")  # fmt: skip
     args = p.parse_args()
+    global DESIGN_POINT
+    DESIGN_POINT = args.design_point
     results = {}
     for case, prefix in FOLDERS.items():
         folder = next(iter(sorted(args.data.glob(prefix + "_*"))), None)
-        if (args.case and case not in args.case) or folder is None or not folder.is_dir():
+        if args.case and case not in args.case:
             continue
-        refs = {f.stem: read(f) for f in sorted(folder.glob("*.csv"))}
-        if not refs:
+        folder = folder if folder is not None and folder.is_dir() else None
+        refs = {} if folder is None else {f.stem: read(f) for f in sorted(folder.glob("*.csv"))}
+        if not refs and case not in CIRCLES:  # 15, 16 are flown without references too
             continue
         start = time.perf_counter()
-        setup = f16_case if case in ("11", "13.1", "13.2") else simple_case
+        setup = f16_case if case in ("11", "13.1", "13.2", *CIRCLES) else simple_case
         model, y0, wind, controls, t1, rtol, jump = setup(case, args.data, refs)
         t1 = min(args.t1 or t1, t1)
-        ts = np.unique(np.concatenate([r["time"][r["time"] <= t1 + 1e-9] for r in refs.values()]))
+        if refs:
+            ts = [r["time"][r["time"] <= t1 + 1e-9] for r in refs.values()]
+            ts = np.unique(np.concatenate(ts))
+        else:
+            ts = np.linspace(0.0, t1, int(round(t1 / 0.1)) + 1)
         pid = diffrax.PIDController(rtol=rtol, atol=rtol, jump_ts=jump) if jump else None
         tr = ja.simulate(model, y0, t1=float(ts[-1]), wind=wind, controls=controls,
                          ts=jnp.asarray(ts), rtol=rtol, atol=rtol, max_steps=200_000,
                          stepsize_controller=pid)  # fmt: skip
         run = ours(tr)
         seconds = time.perf_counter() - start
-        print(f"\ncase {case} ({folder.name}): {t1:g} s flown in {seconds:.1f} s wall")
+        name = folder.name if folder else f"{prefix}, no reference data"
+        print(f"\ncase {case} ({name}): {t1:g} s flown in {seconds:.1f} s wall")
+        if case in CIRCLES:
+            circle_checks(case, tr, model, args.data, t1)
+        if not refs:
+            continue
         print(f"  {'vs':<16}{'pos m':>11}{'vel m/s':>11}{'euler deg':>11}{'rates deg/s':>12}"
               f"   | spread to the other references (largest)")  # fmt: skip
         results[folder.name] = {}

@@ -114,12 +114,19 @@ class DAVEMLControls(AbstractControls):
         defaults = {k: jnp.asarray(v) for k, v in self.law.defaults.items()}
         return {**defaults, **commands, **fed}
 
-    def __call__(self, t: Scalar, state) -> SixDofInputs:
-        """``SixDofInputs`` (rad, throttle 0 … 1) from the law at time ``t`` and ``state``."""
+    def inputs_from(self, law_inputs: Mapping[str, Array]) -> SixDofInputs:
+        """``SixDofInputs`` (rad, throttle 0 … 1) from the law evaluated at ``law_inputs``
+        (every input by varID, file units, as ``law_inputs`` returns them): for controls
+        that feed the law something of their own, e.g. a navigator's position in another
+        frame."""
         ids = self.surfaces
-        out = self.law(self.law_inputs(t, state), outputs=ids)
+        out = self.law(dict(law_inputs), outputs=ids)
         el, ail, rdr, pwr = (out[v] * _to_si(self.law, v) for v in ids)
         return SixDofInputs(elevator=el, aileron=ail, rudder=rdr, throttle=pwr)
+
+    def __call__(self, t: Scalar, state) -> SixDofInputs:
+        """``SixDofInputs`` (rad, throttle 0 … 1) from the law at time ``t`` and ``state``."""
+        return self.inputs_from(self.law_inputs(t, state))
 
 
 def from_daveml(
@@ -163,9 +170,12 @@ def from_daveml(
     - ``path``: the DAVE-ML file (or a ``jaxaero.daveml.DAVEModel``).
     - ``model``: the 6-DoF flight model flown (its ``outputs`` and ``atmosphere`` are used).
     - ``commands``: values, in the file's units, for the law's other inputs by varID
-      (F-16: ``throttle``, ``longStk``, ``latStk``, ``pedal``, ``sasOn``, ``apOn``,
-      ``keasCmd``, ``altCmd``, ``latOffset``, ``baseChiCmd``, ``circlePoleSW``,
-      ``throttleTrim``, ``longStkTrim``): a dict of constants, or a callable ``(t) -> dict``
+      (``F16_control.dml``: ``throttle``, ``longStk``, ``latStk``, ``pedal``, ``sasOn``,
+      ``apOn``, ``keasCmd``, ``altCmd``, ``latOffset``, ``baseChiCmd``, ``throttleTrim``,
+      ``longStkTrim``; ``F16_gnc.dml``: the same with ``circlePoleSW``, 1 round the North
+      Pole, 0 round 0°N 180°, instead of ``latOffset`` and ``baseChiCmd``, which its
+      navigator computes from the latitude and longitude fed, the longitude in
+      (−180°, 180°]): a dict of constants, or a callable ``(t) -> dict``
       such as ``jaxaero.controls.Schedule(times, {varID: values})`` (whose
       ``breakpoints`` become the controls'). Inputs not given take the file's
       ``initialValue``; a command without one must be given.
