@@ -19,7 +19,8 @@ kinematic) against JSBSim itself, live (pip ``jsbsim``).
 - Trim of a glider whose elevator is driven through a lag filter and an actuator.
 - A shipped aircraft that loads now (the SGS sailplane, a kinematic flap), flown 1 s, its
   flap position against JSBSim's.
-- Bad input: a missing coefficient, an unsupported element, ``kd`` without ``pvdot``.
+- A pid's ``kd`` without ``pvdot`` (JSBSim differences the input): the exact lag of ours.
+- Bad input: a missing coefficient, an unsupported element.
 """
 
 import re
@@ -71,6 +72,10 @@ FCS = """  <flight_control name="dynamic components">
         <pvdot>fcs/rudder-cmd-norm</pvdot>
         <clipto><min>-1</min><max>1</max></clipto>
       </pid>
+      <pid name="pid-differenced">
+        <input>fcs/elevator-cmd-norm</input>
+        <kp>0.5</kp> <kd>0.05</kd>
+      </pid>
     </channel>
     <channel name="rate limits">
       <actuator name="actuator">
@@ -110,8 +115,9 @@ FCS = """  <flight_control name="dynamic components">
 """
 FILTERS = ("lag", "washout", "lead-lag", "second-order")
 INTEGRALS = ("integrator", "pid")
+DIFFERENCED = "pid-differenced"  # kd without pvdot: JSBSim differences the input
 RATE_LIMITED = {"actuator": 1.5, "hysteresis": 2.0, "kinematic": 20.0, "kinematic-noscale": 1.0}
-NAMES = FILTERS + INTEGRALS + tuple(RATE_LIMITED)
+NAMES = FILTERS + INTEGRALS + (DIFFERENCED,) + tuple(RATE_LIMITED)
 
 # Commands: piecewise linear, breakpoints on the frames of 120 and 480 Hz.
 TIMES = np.array([0.0, 0.25, 0.5, 1.0, 1.25, 2.0, 2.25, 3.0, 4.0, 4.25, 7.5])
@@ -254,6 +260,34 @@ def test_integrals_equal_jsbsim(flights, name):
         assert abs(j[np.searchsorted(ts, 2.5)]) == 0.0 and j[np.searchsorted(ts, 2.0)] > 0.5
 
 
+def test_differenced_pid_is_jsbsims_difference_through_the_tracking_lag(flights):
+    """A pid with ``kd`` and no ``pvdot``: JSBSim's ``kd (u_n - u_{n-1})/dt`` of the
+    piecewise-linear command is its slope on each frame, and ours the slope through a
+    lag of ``1/k``, so after each change of slope ``Δ`` at ``t_b`` the two differ by
+    exactly ``-kd Δ e^{-k (t - t_b)}``: ours − JSBSim's equals that sum to 1e-7 (the
+    solver's tolerance; measured ~1e-9) at 120 and 480 Hz and at k = 100 and 1000, and
+    the largest gap falls with k (0.1 of the 0.28 jump at k = 100 → e^-8 of it)."""
+    i = NAMES.index(DIFFERENCED)
+    ts = flights["ts"]
+    u = COMMANDS["fcs/elevator-cmd-norm"]
+    slopes = np.diff(u) / np.diff(TIMES)
+    jumps = np.diff(np.concatenate([[0.0], slopes]))  # at TIMES[:-1]
+    largest = {}
+    for gain in (100.0, 1000.0):
+        after = np.clip(ts[:, None] - TIMES[None, :-1], 0.0, None)
+        lag = np.where(ts[:, None] > TIMES[None, :-1], np.exp(-gain * after), 0.0)
+        predicted = -0.05 * lag @ jumps
+        for gap in (g[:, i] for g in _signed_gaps(flights, gain)):
+            np.testing.assert_allclose(gap, predicted, atol=1e-7)
+        largest[gain] = np.abs(predicted).max()
+    assert 0.02 < largest[100.0] and largest[1000.0] < 1e-3 * largest[100.0]
+
+
+def _signed_gaps(flights, gain):
+    ours = flights["ours"][gain]
+    return ours - flights["jsbsim"][120], ours - flights["jsbsim"][480][::4]
+
+
 @pytest.mark.parametrize("name", tuple(RATE_LIMITED))
 def test_rate_limits_approach_jsbsim_as_the_tracking_gain_grows(flights, name):
     """Actuator (lag, rate limit, bias, clip), actuator with deadband and hysteresis and
@@ -293,7 +327,7 @@ def test_fcs_at_rest_equals_jsbsim_settled(quiet, flights):
     y0 = model.initial_state_from_jsbsim(IC, controls=commands)
     controls = ja.controls.ConstantInputs(commands)
     out = eqx.filter_jit(model.outputs)(0.0, y0, ja.wind.Calm(), controls)
-    checked = [n for n in NAMES if n not in INTEGRALS and n != "hysteresis"]
+    checked = [n for n in NAMES if n not in INTEGRALS and n != "hysteresis"]  # D = 0 at rest
     for n in checked:
         assert float(out.inputs.fcs[f"fcs/{n}"]) == pytest.approx(fdm[f"fcs/{n}"], abs=1e-7), n
     rates = eqx.filter_jit(model.vector_field)(0.0, y0, ja.wind.Calm(), controls).engine["fcs"]
@@ -448,12 +482,6 @@ def _where(path, message, element):
             "        <fail_stuck>1</fail_stuck>\n      </actuator>\n",
             "fail_stuck",
             "not supported by jaxaero.jsbsim",
-        ),
-        (
-            '      <pid name="p">\n        <input>fcs/elevator-cmd-norm</input>\n'
-            "        <kp>1</kp>\n        <kd>0.5</kd>\n      </pid>\n",
-            "kd",
-            "<pvdot>",
         ),
         (
             '      <kinematic name="k">\n        <input>fcs/flap-cmd-norm</input>\n'

@@ -5,8 +5,9 @@ flight-control components) and returns a `JSBSimModel` that ``jaxaero.simulate``
 integrates, ``vmap`` batches and ``grad`` differentiates with respect to any number of
 the file (table values, gains, masses). Inputs are JSBSim's pilot-command properties.
 FCS components: the static ones and, in continuous time with their states in the model's
-state (``state.engine["fcs"]``), filters, integrators, PIDs (``kd`` on ``<pvdot>``),
-actuators and kinematic transitions (`SUPPORTED_COMPONENTS`; see `DynamicComponent`).
+state (``state.engine["fcs"]``), filters, integrators, PIDs (``kd`` on ``<pvdot>`` or on a
+filtered derivative of the input), actuators and kinematic transitions
+(`SUPPORTED_COMPONENTS`; see `DynamicComponent`).
 Propulsion: turbine engines with direct thrusters, their spools as continuous states
 (``state.engine["engines"]``; `SUPPORTED_ENGINES`, `SUPPORTED_THRUSTERS`). Not yet: other
 engines and thrusters, sensors and the other components of `UNSUPPORTED_COMPONENTS`,

@@ -22,10 +22,14 @@ frame), ``u`` the input, ``y`` the output before ``<clipto>``:
 - ``integrator`` ``C1/s`` and ``pid`` (``kp``, ``ki``, ``kd`` with ``<pvdot>``, ``type=
   "standard"``): ``I' = ki u``, ``y = kp u + I + kd pvdot`` (standard: ``kp (u + I + kd
   pvdot)``); ``<trigger>``: ``|trigger| ≥ 1e-6`` holds ``I``, ``trigger < 0`` resets it (here:
-  ``I' = -k I``, a decay at the tracking gain ``k``). ``kd ≠ 0`` without ``<pvdot>`` is
-  refused (JSBSim differences its input per frame: no continuous counterpart). The
-  integral is exact here; JSBSim's trapezoid (``ki type="trap"``, the integrator) agrees to
-  O(dt²), its default Adams-Bashforth sum is the integral plus ``dt ki u`` (a frame ahead);
+  ``I' = -k I``, a decay at the tracking gain ``k``). Without ``<pvdot>``, JSBSim
+  differences its input over one frame, ``(u_n - u_{n-1})/dt``; here the rate is the
+  filtered derivative ``D = k (u - z)``, ``z' = k (u - z)`` (a second state, ``z = u`` at
+  rest, so ``D = 0`` there): ``u'`` seen through a lag of ``1/k``, which converges to
+  JSBSim's difference as ``k`` grows (after a change of slope ``Δ`` the two differ by
+  ``kd Δ e^{-k t}``). The integral is exact here; JSBSim's trapezoid (``ki type="trap"``, the
+  integrator) agrees to O(dt²), its default Adams-Bashforth sum is the integral plus
+  ``dt ki u`` (a frame ahead);
 - ``actuator``: ``<lag>`` (``x' = lag (u - x)``), then ``<rate_limit>`` (both senses or
   ``sense="incr|decr"``), ``<deadband_width>``, ``<hysteresis_width>``, ``<bias>``,
   ``<clipto>``, in JSBSim's order; it starts at its input (JSBSim's first frame);
@@ -436,6 +440,7 @@ class DynamicComponent(eqx.Module):
     scale: bool = eqx.field(static=True, default=True)
     clip: tuple | None = None
     cyclic: bool = eqx.field(static=True, default=False)
+    differenced: bool = eqx.field(static=True, default=False)  # a pid's kd without pvdot
     tracking_gain: Array = eqx.field(default_factory=lambda: jnp.asarray(TRACKING_GAIN))
 
     # -- pieces -------------------------------------------------------------------------
@@ -447,6 +452,13 @@ class DynamicComponent(eqx.Module):
     def integrating(self) -> bool:
         """Its state is an integral (pid, integrator): no rest value, kept by `rest_state`."""
         return self.kind in _INTEGRATING
+
+    def kept_at_rest(self, x):
+        """What of the state ``x`` stands while the FCS is put at rest (None: nothing):
+        an integral; a pid's filtered derivative (``differenced``) goes to rest."""
+        if not self.integrating:
+            return None
+        return x[:1] if self.differenced else x
 
     def _c(self, env):
         return [c(env) for c in self.coefficients]
@@ -517,6 +529,8 @@ class DynamicComponent(eqx.Module):
             kp, _, kd = self._c(env)
             u = self.input(env) if self.feedthrough else 0.0
             derivative = 0.0 if self.pvdot is None else kd * self.pvdot(env)
+            if self.differenced and x.shape[0] == 2:  # (x[:1] alone: at rest, D = 0)
+                derivative = kd * self.tracking_gain * (self.input(env) - x[1])
             if self.standard:
                 y = kp * (u + x[0] + derivative)
             else:
@@ -549,6 +563,8 @@ class DynamicComponent(eqx.Module):
                 test = self.trigger(env)
                 reset = -self.tracking_gain * x[0]
                 rate = jnp.where(jnp.abs(test) < 1e-6, rate, jnp.where(test < 0, reset, 0.0))
+            if self.differenced:
+                return jnp.stack([rate, self.tracking_gain * (self.input(env) - x[1])])
             return jnp.stack([rate])
         if kind == "actuator":
             lag, rate, hyst = self._actuator_slots()
@@ -584,6 +600,9 @@ class DynamicComponent(eqx.Module):
             _, _, _, c4, _, c6 = self._c(env)
             return jnp.stack([_divide(self.input(env), c6 / c4, keep[0]), jnp.zeros(())])
         if kind == "pid":
+            if self.differenced:
+                integral = jnp.zeros(()) if x is None else x[0]
+                return jnp.stack([integral, self.input(env)])
             return keep
         if kind == "actuator":
             lag, rate, hyst = self._actuator_slots()
@@ -600,10 +619,11 @@ class DynamicComponent(eqx.Module):
             x = self.rest_state(env)
         return self.output(x, env)
 
-    def output_reads(self):
-        """The properties the value reads given the state (its direct feed-through)."""
+    def output_reads(self, rest: bool = False):
+        """The properties the value reads given the state (its direct feed-through);
+        ``rest``: given only what `kept_at_rest` keeps."""
         kind = self.kind
-        if self.feedthrough:
+        if self.feedthrough or (self.differenced and not rest):
             yield from self.input.reads()
         if kind in ("lead_lag_filter", "second_order_filter"):
             for c in self.coefficients:
@@ -614,13 +634,15 @@ class DynamicComponent(eqx.Module):
             if self.pvdot is not None:
                 yield from kd.reads()
                 yield from self.pvdot.reads()
+            elif self.differenced and not rest:
+                yield from kd.reads()
         if self.clip is not None:
             yield from self.clip[0].reads()
             yield from self.clip[1].reads()
 
     def rest_reads(self):
         """The properties the value reads at rest (no state given)."""
-        yield from self.output_reads()
+        yield from self.output_reads(rest=True)
         if self.kind != "pid":
             yield from self.input.reads()
             for c in self.coefficients:
@@ -699,12 +721,8 @@ def parse_dynamic(node: Node) -> DynamicComponent:
         if pvdot is not None:
             fields["pvdot"] = parse_property(pvdot)
         elif not _is_zero(kd):
-            raise fail(
-                node.find("kd"),
-                "a derivative gain without <pvdot> is not supported: JSBSim differences the "
-                "input per frame, which has no continuous-time counterpart; give the rate of "
-                "the process variable as <pvdot>, or kd 0.",
-            )
+            fields["differenced"] = True  # the filtered derivative: a second state
+            size = 2
         fields["coefficients"] = (kp, ki, kd)
         fields["standard"] = node.attrib.get("type") == "standard"
     if kind == "pid":

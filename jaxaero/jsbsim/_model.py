@@ -407,9 +407,10 @@ class JSBSimModel(AbstractModel):
         out = {}
         if self.dynamic:
             states = self._check_states(state, "fcs")
-            out.update(
-                {c.key: states[k] for k, c in self.dynamic if rest != "all" or c.integrating}
-            )
+            for k, c in self.dynamic:
+                x = states[k] if rest != "all" else c.kept_at_rest(states[k])
+                if x is not None:
+                    out[c.key] = x
         if self.engines and not rest:
             states = self._check_states(state, "engines")
             out.update({e.key: states[e.prefix] for e in self.engines})
@@ -796,8 +797,8 @@ def load(
     algebraic loop where the lift axes read it, see `JSBSimModel`) and the FCS components
     of ``SUPPORTED_COMPONENTS``: static ones, and in continuous time with their states in
     the model's state, ``lag_filter``, ``lead_lag_filter``, ``washout_filter``,
-    ``second_order_filter``, ``integrator``
-    (with ``<trigger>``), ``pid`` (``kd`` only with ``<pvdot>``), ``actuator`` (lag, rate
+    ``second_order_filter``, ``integrator`` (with ``<trigger>``), ``pid`` (``kd`` on
+    ``<pvdot>`` or on a filtered derivative of the input), ``actuator`` (lag, rate
     limits, deadband, hysteresis, bias, clip) and ``kinematic`` (see `JSBSimModel`).
     Systems named by ``file=`` are read from the aircraft's ``Systems`` folder or
     ``<root>/systems``. Propulsion: ``turbine_engine``s (``FGTurbine``'s running phase:
