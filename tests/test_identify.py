@@ -439,8 +439,10 @@ def test_jsbsim_derivatives_recovered(jsbsim_log):
     rotating: over 12 s and 600 m the Coriolis acceleration (2 Ω V ≈ 0.007 m/s²) is
     7e-4 g, the gravity difference at 45° N and 1 km below 5e-4 g, the Earth's rate in the
     gyros 7e-5 rad/s and the turn of the local vertical 1e-4 rad: each under a tenth of a
-    percent of the forces and rates the derivatives are fitted to. The log is noise-free,
-    so what is left is that, JSBSim's integration (< 6e-5 rad/s) and the model.
+    percent of the forces and rates these derivatives are fitted to (measured: within
+    0.26 %; on WGS84 0.05 %, at twice the cost). Not so for the side force, which these
+    PARAMS leave out: see the next test. The log is noise-free, so what is left is that,
+    JSBSim's integration (< 6e-5 rad/s) and the model.
     """
     model = ja.SixDofSequential(glider(JSBSIM_COEFFICIENTS))
     start = with_coefficients(model, {n: 0.8 * JSBSIM_COEFFICIENTS[n] for n in PARAMS})
@@ -448,6 +450,45 @@ def test_jsbsim_derivatives_recovered(jsbsim_log):
     assert res.success
     for name in PARAMS:
         assert res.values[name] == pytest.approx(JSBSIM_COEFFICIENTS[name], rel=0.02), name
+
+
+def test_rotating_earth_moves_the_sideslip_of_a_jsbsim_flight(jsbsim_log):
+    """Why an output-error fit of a JSBSim (or real) log with a flat Earth biases the
+    side-force derivatives while the others come out within 0.3 %: the Coriolis
+    acceleration of the rotating Earth, ``2 Ω sin φ V`` ≈ 5e-3 m/s² sideways at 45° N and
+    50 m/s, is small against gravity but not against the side force of small lateral
+    manoeuvres (its RMS here is about 3e-2 m/s², so about 13 % of it), and it drives
+    sideslip as a side force would.
+
+    Flown from the log's first sample with the log's inputs (the JSBSim glider's own
+    derivatives), jaxaero on ``WGS84`` (JSBSim's Earth) follows JSBSim's sideslip 10 times
+    closer than on ``FlatEarth`` (4e-6 against 4e-5 rad; the rest is JSBSim's integration
+    and gravity model). The flat-Earth gap is about what a 1 % change of C_Y_β makes of β
+    here, and a fit without lateral accelerometers attributes it to C_Y_β and C_Y_δr
+    (``python benchmarks/identify_earth.py``: from the truth, 20 s at 47° N, C_Y_β −2.8 %,
+    C_Y_δr −1.8 % on a flat Earth, every derivative within 0.03 % on WGS84). Bound: 5
+    times closer, and a flat-Earth gap above 1e-5 rad (the effect is there to see)."""
+    log = jsbsim_log
+    ts = log.time
+    inputs = ja.SixDofInputs(log["elevator"], log["aileron"], log["rudder"], 0.0 * ts)
+    schedule = Schedule(ts, inputs)
+    names = ("altitude", "airspeed", "alpha", "beta", "roll", "pitch", "yaw", "p", "q", "r")
+    first = {s: float(log[s][0]) for s in names}
+    gaps = {}
+    earths = (("flat", ja.FlatEarth()), ("wgs84", ja.WGS84(origin_latitude=np.radians(45.0))))
+    for name, earth in earths:
+        model = ja.SixDofSequential(glider(JSBSIM_COEFFICIENTS), earth=earth)
+        y0 = model.initial_state(
+            position_n=(0.0, 0.0, -first["altitude"]),
+            airspeed=first["airspeed"],
+            alpha=first["alpha"],
+            beta=first["beta"],
+            euler=(first["yaw"], first["pitch"], first["roll"]),
+            body_rates=(first["p"], first["q"], first["r"]),
+        )
+        tr = ja.simulate(model, y0, t1=ts[-1], ts=ts, controls=schedule, rtol=1e-10, atol=1e-10)
+        gaps[name] = float(np.max(np.abs(np.asarray(tr.beta) - log["beta"])))
+    assert gaps["flat"] > 1e-5 and gaps["wgs84"] < 0.2 * gaps["flat"], gaps
 
 
 # --- bad input --------------------------------------------------------------------------
