@@ -298,6 +298,18 @@ def _min_max(node: Node, tag: str, default=None):
     return (jnp.asarray(number(lo)), jnp.asarray(number(hi)))
 
 
+def _clipto(node: Node) -> dict:
+    """A component's ``<clipto>`` as its ``clip`` (min, max) and ``cyclic`` fields, or none."""
+    clip = node.find("clipto")
+    if clip is None:
+        return {}
+    lo, hi = clip.find("min"), clip.find("max")
+    if lo is None or hi is None:
+        raise fail(clip, "<clipto> needs <min> and <max>.")
+    return {"clip": (parse_parameter(lo), parse_parameter(hi)),
+            "cyclic": clip.attrib.get("type") == "cyclic"}  # fmt: skip
+
+
 def parse_component(node: Node) -> Component | DynamicComponent:
     """One component of a ``<channel>``."""
     kind = node.tag
@@ -360,13 +372,7 @@ def parse_component(node: Node) -> Component | DynamicComponent:
         if function is None:
             raise fail(node, "an fcs_function needs a <function>.")
         fields["function"] = parse_function(function, name).expr
-    clip = node.find("clipto")
-    if clip is not None:
-        lo, hi = clip.find("min"), clip.find("max")
-        if lo is None or hi is None:
-            raise fail(clip, "<clipto> needs <min> and <max>.")
-        fields["clip"] = (parse_parameter(lo), parse_parameter(hi))
-        fields["cyclic"] = clip.attrib.get("type") == "cyclic"
+    fields.update(_clipto(node))
     return Component(kind, name, outputs, node.where, inputs, **fields)
 
 
@@ -684,13 +690,7 @@ def parse_dynamic(node: Node) -> DynamicComponent:
     if len(inputs) != 1:
         raise fail(node, f"<{kind}> takes exactly one <input>; it has {len(inputs)}.")
     fields: dict = {"input": parse_property(inputs[0])}
-    clip = node.find("clipto")
-    if clip is not None:
-        lo, hi = clip.find("min"), clip.find("max")
-        if lo is None or hi is None:
-            raise fail(clip, "<clipto> needs <min> and <max>.")
-        fields["clip"] = (parse_parameter(lo), parse_parameter(hi))
-        fields["cyclic"] = clip.attrib.get("type") == "cyclic"
+    fields.update(_clipto(node))
 
     def coefficient(tag, required=True, default=0.0):
         child = node.find(tag)
