@@ -255,6 +255,7 @@ _STATE = (
 )
 
 
+@pytest.mark.slow  # the flights fixture: a trim and three flights (~45 s)
 def test_trim_puts_the_spools_at_rest_for_the_throttle(flights):
     """The trim's state has each engine's spools at JSBSim's running steady state for the
     trimmed throttle, ``N = N_idle + T (N_max - N_idle)`` (``FGTurbine::InitRunning``), and
@@ -266,6 +267,7 @@ def test_trim_puts_the_spools_at_rest_for_the_throttle(flights):
             np.testing.assert_allclose(np.asarray(v), [30 + 70 * t, 60 + 40 * t], rtol=1e-12)
 
 
+@pytest.mark.slow  # the flights fixture: a trim and three flights (~45 s)
 def test_trim_equals_jsbsim_trim(quiet, flights):
     """JSBSim's own trim (``simulation/do_simple_trim``, longitudinal) at the same flight
     condition: the same throttle and α within 5e-4 relative and the same pitch command
@@ -285,6 +287,7 @@ def test_trim_equals_jsbsim_trim(quiet, flights):
     assert abs(ours["fcs/elevator-cmd-norm"] / pitch - 1) < 5e-3
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("group", ["engines", "flight"])
 def test_throttle_step_equals_jsbsim(flights, group):
     """N1, N2, thrust of both engines, then the flight, within half of JSBSim's own
