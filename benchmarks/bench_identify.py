@@ -27,10 +27,26 @@ and max relative error). Target: converged in under 30 s including compilation o
 
 Run: ``python benchmarks/bench_identify.py [--modes fwd rev] [--no-initial-state]
 [--dt 0.02]`` (``--dt``: a fixed integration step instead of the adaptive default).
+
+**Rough start** (``--rough-start [--starts 20] [--shooting multiple single]``): the case
+of issue 16. The glider of ``tests/jsbsim_linear`` (the aerobatic aircraft's mass,
+inertia and geometry, the linear derivatives of ``tests/test_identify.py``'s
+``JSBSIM_COEFFICIENTS``, no engine) flies 20 s from an untrimmed start (42 m/s, 2 000 m,
+α = 0, level) through a 3-2-1-1 elevator input and aileron and rudder doublets, sampled
+noise-free at 50 Hz; airspeed, α, β, p, q, r and the Euler angles are fitted (no
+accelerometers). 14 derivatives ``ROUGH_PARAMS`` start 30 % off the truth with random
+signs (seeded, one draw per start); each start is fitted with multiple shooting
+(``segment_duration=2.0``, then the single-shooting polish) and with single shooting.
+Printed per start: converged (``success`` and every derivative within 2 standard errors
+or 2 % of the truth), wall time (the first includes compilation), solver steps; then the
+count per formulation. Target: 19 of 20 with multiple shooting, each under 60 s. Single
+shooting runs second and reuses the single-shooting program compiled for the polish, so
+its first time is no compilation figure (run ``--shooting single`` alone for that).
 """
 
 import argparse
 import time
+import warnings
 
 import _harness as h
 import diffrax
@@ -124,6 +140,117 @@ def noisy(ts, signals, seed):
     return ja.FlightLog(ts, out)
 
 
+ROUGH_PARAMS = [
+    "CL0",
+    "CL_alpha",
+    "CL_q",
+    "CD0",
+    "CD_k",
+    "Cm0",
+    "Cm_alpha",
+    "Cm_q",
+    "Cm_de",
+    "CY_beta",
+    "Cl_beta",
+    "Cl_p",
+    "Cl_r",
+    "Cn_beta",
+]
+# tests/test_identify.py's JSBSIM_COEFFICIENTS (tests/jsbsim_linear/aircraft/linear/linear.xml).
+ROUGH_TRUTH = dict(CL0=0.1, CL_alpha=4.8, CL_q=4.0, CL_de=0.4, CD0=0.03, CD_k=0.06)
+ROUGH_TRUTH.update(CY_beta=-0.35, CY_p=-0.04, CY_r=0.2, CY_dr=0.18, Cl_beta=-0.06)
+ROUGH_TRUTH.update(Cl_p=-0.45, Cl_r=0.1, Cl_da=-0.25, Cl_dr=0.015, Cm0=0.02, Cm_alpha=-0.6)
+ROUGH_TRUTH.update(Cm_q=-12.0, Cm_de=-1.2, Cn_beta=0.07, Cn_p=-0.03, Cn_r=-0.11)
+ROUGH_TRUTH.update(Cn_da=-0.01, Cn_dr=-0.07)
+ROUGH_SIGNALS = ("airspeed", "alpha", "beta", "p", "q", "r", "roll", "pitch", "yaw")
+
+
+def rough_log(duration=20.0, rate=50.0):
+    """The glider's noise-free log from an untrimmed start (see the module doc)."""
+    aircraft = ja.aircraft.Aircraft(
+        mass=850.0,
+        reference_area=10.7,
+        span=8.0,
+        chord=1.34,
+        inertia=np.diag([560.0, 1050.0, 1300.0]),
+        aero=ja.aircraft.LinearAero(**ROUGH_TRUTH),
+    )
+    model = ja.SixDofSequential(aircraft)
+    ts = np.arange(0.0, duration + 1e-9, 1.0 / rate)
+    u, e = 0.5, 1.0
+    de = 0.02 * (
+        _pulse(ts, e, e + 3 * u)
+        - _pulse(ts, e + 3 * u, e + 5 * u)
+        + _pulse(ts, e + 5 * u, e + 6 * u)
+        - _pulse(ts, e + 6 * u, e + 7 * u)
+    )
+    da = 0.04 * (_pulse(ts, 6.0, 6.7) - _pulse(ts, 6.7, 7.4))
+    dr = 0.04 * (_pulse(ts, 9.0, 10.0) - _pulse(ts, 10.0, 11.0))
+    # The elevator of the steady glide at 42 m/s (L = W cos γ, D = −W sin γ, Cm = 0).
+    c, gamma = ROUGH_TRUTH, 0.0
+    qs = 0.5 * float(ja.US76()(2000.0).density) * 42.0**2 * 10.7
+    for _ in range(50):
+        cl = 850.0 * 9.80665 * np.cos(gamma) / qs
+        a = np.array([[c["CL_alpha"], c["CL_de"]], [c["Cm_alpha"], c["Cm_de"]]])
+        _, elevator = np.linalg.solve(a, [cl - c["CL0"], -c["Cm0"]])
+        gamma = -np.arctan((c["CD0"] + c["CD_k"] * cl**2) / cl)
+    schedule = ja.controls.Schedule(ts, ja.SixDofInputs(elevator + de, da, dr, 0.0 * ts))
+    y0 = model.initial_state(position_n=(0.0, 0.0, -2000.0), airspeed=42.0, alpha=0.0)
+    traj = ja.simulate(model, y0, t1=ts[-1], ts=ts, controls=schedule, rtol=1e-10, atol=1e-10)
+    return model, ja.FlightLog.from_trajectory(traj)
+
+
+def rough_start(starts: int, shooting: list[str]):
+    """The rough-start case (module doc)."""
+    t0 = time.perf_counter()
+    model, log = rough_log()
+    print(f"rough start: {log.time.size} samples, made in {time.perf_counter() - t0:.1f} s")
+    truth = {n: ROUGH_TRUTH[n] for n in ROUGH_PARAMS}
+    counts = {}
+    for kind in shooting:
+        ok_count, times = 0, []
+        for seed in range(starts):
+            signs = np.random.default_rng(seed).choice([-1.0, 1.0], len(ROUGH_PARAMS))
+            start = eqx.tree_at(
+                lambda m: [getattr(m.aircraft.aero, n) for n in ROUGH_PARAMS],
+                model,
+                [
+                    jnp.asarray(truth[n] * (1 + 0.3 * s))
+                    for n, s in zip(ROUGH_PARAMS, signs, strict=True)
+                ],
+            )
+            t1 = time.perf_counter()
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                res = ja.identify(
+                    start,
+                    log,
+                    ROUGH_PARAMS,
+                    signals=ROUGH_SIGNALS,
+                    segment_duration=2.0 if kind == "multiple" else None,
+                )
+            times.append(time.perf_counter() - t1)
+            close = all(
+                abs(res.values[n] - truth[n]) <= max(2 * res.stderr[n], 0.02 * abs(truth[n]))
+                for n in ROUGH_PARAMS
+            )
+            ok = bool(res.success and close)
+            ok_count += ok
+            worst = max(abs(res.values[n] / truth[n] - 1) for n in ROUGH_PARAMS)
+            print(
+                f"  {kind:<9} start {seed:>2}: converged {str(ok):<5} {times[-1]:6.1f} s "
+                f"{res.iterations:>4} steps, max rel err {worst:.2g}",
+                flush=True,
+            )
+        counts[kind] = (ok_count, times)
+    for kind, (n, times) in counts.items():
+        print(
+            f"{kind} shooting: {n} of {starts} converged; first fit (with compilation) "
+            f"{times[0]:.1f} s, the others median {np.median(times[1:] or times):.1f} s, "
+            f"max {max(times):.1f} s"
+        )
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--modes", nargs="+", default=["fwd", "rev"], choices=["fwd", "rev"])
@@ -137,8 +264,17 @@ def main():
     parser.add_argument(
         "--dt", type=float, default=None, help="fixed integration step, s (default adaptive)"
     )
+    parser.add_argument("--rough-start", action="store_true", help="the rough-start case")
+    parser.add_argument("--starts", type=int, default=20, help="rough-start: how many starts")
+    parser.add_argument(
+        "--shooting", nargs="+", default=["multiple", "single"], choices=["multiple", "single"]
+    )
     args = parser.parse_args()
     h.configure_jax(1)
+    if args.rough_start:
+        rough_start(args.starts, args.shooting)
+        print(h.uptime())
+        return
     t0 = time.perf_counter()
     model, ts, signals = make_log(args.duration)
     print(f"log: {ts.size} samples over {ts[-1]:.0f} s, made in {time.perf_counter() - t0:.1f} s")

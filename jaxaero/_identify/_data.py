@@ -320,6 +320,30 @@ def log_data(log, k: int, model, signals, dtype) -> LogData:
     )
 
 
+def initial_values(log, k: int, model) -> np.ndarray:
+    """What ``LogData.initial`` holds, at every sample from the first complete initial
+    state on (n, 13): the start of a multiple-shooting segment at any sample
+    (``_shooting``). A value masked at a sample is interpolated linearly between the
+    valid ones around it (angles unwrapped first): it only seeds a fitted segment state.
+    Row 0 equals ``LogData.initial``."""
+    time = np.asarray(log.time, float)
+    i0, init, pos = _initial_sample(log, k, model)
+    glider = "throttle" not in log.signals
+    throttle = (np.zeros_like(time), np.ones(time.size, bool))
+    if not glider and "throttle" in model.input_names:
+        throttle = (np.asarray(log["throttle"], float), np.asarray(log.mask["throttle"], bool))
+    columns = []
+    for j, (values, valid) in enumerate([*init, *pos, throttle]):
+        values, valid = values[i0:], np.asarray(valid, bool)[i0:]
+        angle = j < len(INITIAL) and INITIAL[j] in ANGLES
+        if not valid.all():
+            good = np.flatnonzero(valid)
+            y = np.unwrap(values[good]) if angle else values[good]
+            values = np.interp(time[i0:], time[i0:][good], y) if good.size else 0.0 * values
+        columns.append(values)
+    return np.stack(columns, axis=1)
+
+
 # --- the first sample ---------------------------------------------------------------------
 
 JUMP_SIGMAS = 10.0  # a jump this many times the signal's scatter is flagged

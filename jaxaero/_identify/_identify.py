@@ -1,9 +1,11 @@
 """``identify``: fit aerodynamic (and other) parameters of a model to flight logs."""
 
+import dataclasses
 from collections.abc import Callable, Sequence
 
 import diffrax
 import jax.numpy as jnp
+import numpy as np
 import optax
 import optimistix as optx
 
@@ -20,10 +22,11 @@ from ._data import (
 from ._equation import equation_error, equation_error_result, regressor_names
 from ._layout import layout_of, start_values
 from ._options import DEFAULT_ADJOINT, DEFAULT_SOLVER, check_options, replace_deprecated
-from ._output import output_error, setup
+from ._output import difference_noise_std, output_error, setup
 from ._residuals import check_initial_states
 from ._result import IdentificationResult
 from ._sensors import sensor_names
+from ._shooting import shooting_stage
 
 METHODS = ("output_error", "equation_error")
 
@@ -56,6 +59,7 @@ def identify(
     estimate_wind: bool = False,
     estimate_initial_state: bool = False,
     sensor_errors: dict[str, Sequence[str]] | None = None,
+    segment_duration: float | None = None,
     solver: optx.AbstractGaussNewton | optax.GradientTransformation = DEFAULT_SOLVER,
     adjoint: diffrax.AbstractAdjoint = DEFAULT_ADJOINT,
     max_iterations: int = 100,
@@ -77,7 +81,8 @@ def identify(
     Two methods (Klein & Morelli, *Aircraft System Identification*, AIAA 2006, ch. 5–6):
 
     - **Output error** (default): the model is simulated from each log's initial state
-      with the log's inputs, and the misfit between measured and predicted signals,
+      (or, with ``segment_duration``, from the start of each segment: multiple
+      shooting) with the log's inputs, and the misfit between measured and predicted signals,
       each weighed by its measurement noise, is minimised; the noise is estimated along
       (maximum likelihood with an unknown diagonal noise covariance). Standard errors are
       the Cramér–Rao bounds (``stderr``, which assume white noise), ``stderr_corrected``
@@ -140,6 +145,32 @@ def identify(
       ``(y_meas(t0) − bias)/(1 + scale)``. Their estimates are in the result's
       ``sensor_errors`` (``(signal, kind) → value``) and, named ``"alpha.bias"``, in
       ``values``, ``stderr`` and the report. An unknown signal or kind is refused.
+    - ``segment_duration`` (output error): ``None`` (default) for single shooting, each
+      log simulated whole from its first sample; or a length in seconds (e.g. ``2.0``)
+      for **multiple shooting**: each log is cut into segments of about that length
+      (a whole number of samples, equal lengths; at least 5 samples each), whose initial
+      states are extra unknowns (offsets ``s_k`` of airspeed, α, β, p, q, r, roll, pitch,
+      yaw, seeded with the measured values at the segment's first sample), simulated
+      together under one ``jax.vmap``; the continuity defects (a segment's end minus the
+      next one's start, over the signal's noise σ, or over a tenth of its initial-state
+      scale where the signal is not fitted) join the residuals. A segment is too short
+      to drift far from the log, so the fit converges from start values far outside
+      single shooting's basin (handbook or DATCOM estimates 30 % off: 20 of 20 starts
+      in ``benchmarks/bench_identify.py --rough-start``). It is followed by a
+      single-shooting polish from its estimate (with the noise it estimated), so the
+      result — values, cost, ``diagnostics`` — is the classical output-error fit, and the
+      standard errors are that fit's Cramér–Rao bounds of the parameters alone: the
+      segment states are nuisance unknowns, eliminated by the continuity constraints
+      (which is what single shooting's sensitivities are; equivalently the Schur
+      complement over them of the multiple-shooting information matrix at zero
+      defects). Costs a second compilation and, per step, one tangent integration per
+      segment state (9 per segment) besides the parameters'. Use it when the start
+      values are rough, the log is long against the aircraft's slow modes (phugoid,
+      spiral) or the model is unstable; a segment of 1–3 s (a few short-period or
+      roll-mode time constants) suits a light aircraft. Every segment start must be a
+      valid state (refused otherwise, naming the segment); a segment whose simulation
+      fails during the fit is warned about (``IdentificationWarning``, naming the log,
+      the segment and its time span, and what to try). Not with an optax ``solver``.
     - ``solver``: an ``optimistix`` least-squares solver of the Gauss–Newton family
       (default ``optx.LevenbergMarquardt(rtol=1e-4, atol=1e-4)``; ``optx.GaussNewton``,
       ``optx.Dogleg``), whose tolerances apply to the parameters normalised by their
@@ -191,7 +222,25 @@ def identify(
       report in place of a cost; noise that could not be estimated is in
       ``noise_capped`` (NaN in ``noise_std``).
 
+    A fit that does not converge says so: ``success`` is false, the report's first
+    line reads "NOT converged" (or "FAILED, no result" with ``diagnostics``), and an
+    ``IdentificationWarning`` is issued.
+
     **Returns:** an ``IdentificationResult``.
+
+    **Example** (start values 30 % off; multiple shooting over 2 s segments)::
+
+        import jaxaero as ja
+
+        log = ja.FlightLog.from_csv("flight.csv", columns=...)
+        start = ja.SixDofSequential(my_aircraft)  # its aero: handbook estimates
+        res = ja.identify(
+            start,
+            log,
+            ["CL_alpha", "Cm_alpha", "Cm_q", "Cm_de", "Cl_p", "Cn_beta", "Cn_r"],
+            segment_duration=2.0,
+        )
+        print(res.report())  # estimates, Cramér–Rao bounds, noise
     """
     solver, adjoint, dt0 = replace_deprecated(
         solver,
@@ -226,6 +275,23 @@ def identify(
     layout = layout_of(model, params, logs, estimate_wind, estimate_initial_state)
     dtype = jnp.result_type(float) if dtype is None else dtype
 
+    if segment_duration is not None:
+        if method != "output_error":
+            raise ValueError(
+                "identify(segment_duration=...) (multiple shooting) needs "
+                f"method='output_error'; got method={method!r}."
+            )
+        if isinstance(solver, optax.GradientTransformation):
+            raise ValueError(
+                "identify(segment_duration=...) (multiple shooting) needs a least-squares "
+                "solver (the default optx.LevenbergMarquardt, optx.GaussNewton, optx.Dogleg); "
+                "got an optax transformation."
+            )
+        if not (isinstance(segment_duration, int | float) and 0 < segment_duration < np.inf):
+            raise ValueError(
+                "identify(segment_duration=...) must be a positive number of seconds (e.g. "
+                f"2.0), or None for single shooting; got {segment_duration!r}."
+            )
     if sensor_errors and method != "output_error":
         raise ValueError(
             "identify(sensor_errors=...) needs method='output_error' (the sensor model is "
@@ -273,13 +339,26 @@ def identify(
     )
     labels = [_label(log, k) for k, log in enumerate(logs)]
     check_initial_states(data, labels)
-    return output_error(
-        data,
-        layout,
-        start,
-        solver,
+    options = dict(
         max_iterations=int(max_iterations),
         noise_rounds=int(noise_rounds),
         noise_tol=float(noise_tol),
         labels=labels,
+    )
+    if segment_duration is None:
+        return output_error(data, layout, start, solver, **options)
+    theta, sigma, steps, messages = shooting_stage(
+        data, logs, model, segment_duration, solver, difference_noise_std(data), **options
+    )
+    polish = dataclasses.replace(data, theta_start=jnp.asarray(theta, data.theta_start.dtype))
+    return output_error(
+        polish,
+        layout,
+        start,
+        solver,
+        sigma=sigma,
+        iterations=steps,
+        method=f"output_error, multiple shooting ({segment_duration:g} s segments) + polish",
+        diagnostics=tuple(messages),
+        **options,
     )

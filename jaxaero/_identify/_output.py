@@ -268,24 +268,34 @@ def output_error(
     noise_rounds: int,
     noise_tol: float,
     labels=None,
+    sigma=None,
+    iterations: int = 0,
+    method: str = "output_error",
+    diagnostics: tuple = (),
 ) -> IdentificationResult:
     """The fit with ``solver`` (an optimistix least-squares solver or an optax
     transformation), relaxing the noise estimates over at most ``noise_rounds`` rounds of
     at most ``max_iterations`` steps; ``labels``: the logs' names for the diagnostics
-    (``fit_diagnostics``), each also an ``IdentificationWarning``."""
+    (``fit_diagnostics``), each also an ``IdentificationWarning``; ``sigma``: the first
+    round's noise σ per signal (default: from the measurements' second differences);
+    ``iterations``: solver steps taken before (a multiple-shooting start), counted in
+    the result's; ``method``: its name in the result; ``diagnostics``: messages of that
+    start, kept in the result's where this fit does not succeed."""
     if labels is None:
         labels = [f"log {k}" for k in range(sum(len(ks) for ks in setup.group_logs))]
     dtype = setup.theta_start.dtype
     first_order = isinstance(solver, optax.GradientTransformation)
     x = jnp.zeros(len(layout.names), dtype)
-    if first_order:
+    if sigma is not None:
+        sigma = np.asarray(sigma, float)
+    elif first_order:
         errors, _ = rs.evaluate(x, setup)
         sigma, _ = _noise_std(setup, errors)
     else:
         # The least-squares solve returns the misfit at its solution, so this path
         # compiles one program (the Jacobian's) and needs no separate simulation.
         sigma = difference_noise_std(setup)
-    iterations, rounds, noise_settled = 0, 0, False
+    rounds, noise_settled = 0, False
     j, j_sigma = None, sigma
     for rounds in range(1, noise_rounds + 1):  # noqa: B007 (reported after the loop)
         if first_order:
@@ -341,9 +351,19 @@ def output_error(
         label = " (optax)"
     else:
         label = "" if isinstance(solver, optx.LevenbergMarquardt) else f" ({type(solver).__name__})"
-    diagnostics = fit_diagnostics(setup, errors, labels)
-    for message in diagnostics:
+    found = fit_diagnostics(setup, errors, labels)
+    for message in found:
         warnings.warn(f"identify: {message}", IdentificationWarning, stacklevel=3)
+    converged = bool(ok and bool(sims_ok) and np.all(np.isfinite(theta)))
+    if not converged and not found:
+        warnings.warn(
+            f"identify: the fit did not converge ({iterations} solver steps, the last round "
+            f"stopped after {int(steps)} of max_iterations = {max_iterations}); the values are "
+            "where the solver stopped: start nearer (initial=..., or multiple shooting, "
+            "segment_duration=...) or allow more steps (max_iterations=...).",
+            IdentificationWarning,
+            stacklevel=3,
+        )
     capped = [s for s, e in zip(setup.signals, estimated, strict=True) if not e]
     noise = np.where(estimated, sigma, np.nan)
     return result_from(
@@ -360,13 +380,13 @@ def output_error(
             [n if i in {p[2] for p in setup.sensors} else "" for i, n in enumerate(layout.names)],
             theta,
         ),
-        diagnostics=tuple(diagnostics),
+        diagnostics=tuple(found) + (tuple(diagnostics) if found or not converged else ()),
         cost=float(0.5 * np.sum(r**2)),
         iterations=iterations,
         rounds=rounds,
-        success=bool(ok and bool(sims_ok) and np.all(np.isfinite(theta)) and not diagnostics),
+        success=converged and not found,
         noise_settled=noise_settled,
-        method="output_error" + label,
+        method=method + label,
         signals=setup.signals,
         fits=[fits[k] for k in sorted(fits)],
     )

@@ -21,7 +21,7 @@ import optimistix as optx
 from .._frames import euler_from_quat, quat_from_euler, quat_mul, quat_y, quat_z
 from .._simulate import simulate
 from ..wind import Calm, Constant
-from ._data import ANGLES, LogData, column
+from ._data import ANGLES, INITIAL, LogData, column
 from ._params import apply
 from ._sensors import apply_sensors, initial_corrections
 
@@ -41,6 +41,13 @@ class Setup(eqx.Module):
     be invalid, see ``predict``). ``sensors``: the sensor parameters in θ
     (``_sensors.sensor_plan``: signal column, kind, position), ``initial_sensors`` those
     that correct the logged initial state (``_sensors.initial_plan``).
+
+    Multiple shooting (``_shooting``): each row of ``groups`` is then one segment of a
+    log, ``group_logs`` numbers the segments, and ``defects`` holds per group the
+    ``(row, next_row)`` pairs of consecutive segments of one log, whose continuity
+    defects join the residual; ``defect_plan``: per state signal compared at the joins,
+    ``(INITIAL index, column in signals or −1, scale)`` (the defect is divided by the
+    signal's noise σ where it is fitted, else by ``scale``). Both empty: single shooting.
     """
 
     model: eqx.Module
@@ -61,6 +68,8 @@ class Setup(eqx.Module):
     offsets_fitted: bool = eqx.field(static=True, default=False)
     sensors: tuple = eqx.field(static=True, default=())
     initial_sensors: tuple = eqx.field(static=True, default=())
+    defects: tuple = eqx.field(static=True, default=())
+    defect_plan: tuple = eqx.field(static=True, default=())
 
 
 def parameters(setup: Setup, theta):
@@ -176,6 +185,7 @@ def predict(setup: Setup, model, wind, data: LogData, offsets):
     residuals are ``FAILED`` and the solver rejects the step.
     """
     y0 = initial_state(model, wind, data, offsets)
+    t0 = data.time[0]
     start_ok = True
     if setup.offsets_fitted:
         start_ok = initial_state_ok(model, y0, data.time[0], data.initial[0] + offsets[0])
@@ -201,9 +211,13 @@ def predict(setup: Setup, model, wind, data: LogData, offsets):
         ground_altitude=None,
     )
     pred = jnp.stack([column(traj, s) for s in setup.signals], axis=1)
+    # The state signals at the last sample: a segment's end, compared with the next
+    # segment's start (multiple shooting; nothing is computed for single shooting).
+    end = jnp.stack([column(traj, INITIAL[j])[-1] for j, _, _ in setup.defect_plan] or [t0])
     if setup.offsets_fitted:
         pred = jnp.where(start_ok, pred, jnp.nan)
-    return pred, traj.success & start_ok
+        end = jnp.where(start_ok, end, jnp.nan)
+    return pred, traj.success & start_ok, end
 
 
 def _wrap(d):
@@ -215,19 +229,38 @@ def errors(setup: Setup, x):
 
     The prediction is of the measurement: the simulated signal through the sensor
     model where ``sensor_errors`` are fitted (``_sensors``)."""
+    errs, ok, _ = errors_and_defects(setup, x)
+    return errs, ok
+
+
+def errors_and_defects(setup: Setup, x):
+    """``errors(setup, x)`` and, per group, the continuity defects (n_pairs, d) of
+    multiple shooting: a segment's state signals at its end minus the next segment's at
+    its start (``Setup.defects``, ``Setup.defect_plan``; angles wrapped), unscaled."""
     theta = setup.theta_start + setup.scale * x
     model, wind, offsets = parameters(setup, theta)
     is_angle = jnp.asarray([s in ANGLES for s in setup.signals])
-    out, ok = [], []
-    for data, logs in zip(setup.groups, setup.group_logs, strict=True):
+    out, ok, defects = [], [], []
+    pairs = setup.defects or ((),) * len(setup.groups)
+    for data, logs, pair in zip(setup.groups, setup.group_logs, pairs, strict=True):
         o = offsets[jnp.asarray(logs)]
         if setup.initial_sensors:  # the logged initial values are measurements too
             o = o + initial_corrections(setup.initial_sensors, theta, data.initial)
         if len(logs) == 1:  # no vmap: a batched while loop selects on every carry
-            pred, success = predict(setup, model, wind, jax.tree.map(lambda a: a[0], data), o[0])
-            pred, success = pred[None], success[None]
+            one = jax.tree.map(lambda a: a[0], data)
+            pred, success, end = predict(setup, model, wind, one, o[0])
+            pred, success, end = pred[None], success[None], end[None]
         else:
-            pred, success = jax.vmap(lambda d, o: predict(setup, model, wind, d, o))(data, o)
+            pred, success, end = jax.vmap(lambda d, o: predict(setup, model, wind, d, o))(data, o)
+        if pair:
+            rows, following = (jnp.asarray(i) for i in zip(*pair, strict=True))
+            which = [j for j, _, _ in setup.defect_plan]
+            start = (data.initial[:, :9] + o)[following][:, jnp.asarray(which)]
+            d = end[rows] - start
+            angles = jnp.asarray([INITIAL[j] in ANGLES for j in which])
+            defects.append(jnp.where(angles, _wrap(d), d))
+        else:
+            defects.append(jnp.zeros((0, len(setup.defect_plan)), pred.dtype))
         if setup.sensors:
             pred = jax.vmap(lambda t, y: apply_sensors(setup.sensors, setup.signals, theta, t, y))(
                 data.time, pred
@@ -237,17 +270,31 @@ def errors(setup: Setup, x):
         e = jnp.where(data.weight > 0, e, 0.0)
         out.append(e)
         ok.append(success)
-    return out, jnp.all(jnp.concatenate(ok))
+    return out, jnp.all(jnp.concatenate(ok)), defects
+
+
+def defect_scale(setup: Setup, sigma):
+    """What each continuity defect is divided by (d,): the noise σ of its signal where
+    that is fitted, else the plan's fixed scale (``Setup.defect_plan``)."""
+    return jnp.stack(
+        [sigma[c] if c >= 0 else jnp.asarray(v, sigma.dtype) for _, c, v in setup.defect_plan]
+    )
 
 
 def residuals_and_errors(x, setup: Setup, sigma):
     """The weighted residual vector ``w (y − ŷ)/σ`` of all logs (what is least-squared),
-    and ``errors(setup, x)`` it was formed from."""
-    errs, ok = errors(setup, x)
+    and ``errors(setup, x)`` it was formed from; with multiple shooting, followed by the
+    continuity defects over their scale (``defect_scale``)."""
+    errs, ok, defects = errors_and_defects(setup, x)
     out = []
     for e, data in zip(errs, setup.groups, strict=True):
         r = data.weight * e / sigma
         out.append(jnp.where(jnp.isfinite(r), r, FAILED).reshape(-1))
+    if setup.defect_plan:
+        scale = defect_scale(setup, sigma)
+        for d in defects:
+            r = d / scale
+            out.append(jnp.where(jnp.isfinite(r), r, FAILED).reshape(-1))
     return jnp.concatenate(out), (errs, ok)
 
 

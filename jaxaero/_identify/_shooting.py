@@ -1,0 +1,250 @@
+"""Multiple shooting: the start of an output-error fit from start values far off.
+
+Single shooting (``_residuals``) simulates each log from its first sample. From start
+values far from the truth a long simulation drifts so far from the measured trajectory
+(a phugoid of the wrong period, a spiral that diverges) that the misfit is no longer a
+bowl around the answer, and Gauss–Newton lands in a wrong basin. Multiple shooting
+(Bock 1983; Bock, Kostina & Schlöder, GAMM-Mitt. 30(2), 2007, for parameter estimation)
+cuts each log into segments of about ``segment_duration`` seconds; each segment is
+simulated from its own initial state, seeded with the measured signals at its first
+sample (as single shooting seeds the log's), whose offsets ``s_k`` (airspeed, α, β,
+p, q, r, roll, pitch, yaw: those the model's initial state is built from) are extra
+unknowns. All segments are simulated together under one ``jax.vmap`` (segments of equal
+length are rows of one batch, the log's inputs shared). Every sample's residual is
+counted in exactly one segment (the one it lies in; a segment's last sample is the next
+one's first), and the continuity defects
+
+    d_k = x_k(t_{k+1}) − x_{k+1}(t_{k+1})    (the state signals, angles wrapped)
+
+divided by the noise σ of their signal (or by ``DEFECT_SCALE`` for a signal that is
+not fitted) join the residual vector. A segment never runs long enough to drift far,
+so the misfit stays close to quadratic in the parameters; the defects vanish as the
+fit converges. The segment offsets are nuisance unknowns, 9 per segment after the first;
+each affects only its own segment's residuals and two defects.
+
+Where the defects vanish exactly the segments join into one trajectory, and the
+multiple-shooting estimate is the single-shooting one; as a least-squares penalty they
+only become small. ``identify`` therefore ends with a single-shooting polish from the
+multiple-shooting estimate (positions, which are reset to the log's at each segment
+start, and model states that are no signal, such as a JSBSim FCS's filters, join there
+too): the result, its cost and its Cramér–Rao bounds are those of the classical
+output-error fit. The bounds of the single-shooting Jacobian equal those of the
+multiple-shooting problem with continuity as a constraint (eliminating the segment
+states through the constraints, ``x_{k+1} = x_k(t_{k+1}; θ)``, leaves the sensitivities
+of single shooting; the same Schur complement of the full Jacobian's information matrix
+over the segment states).
+"""
+
+import dataclasses
+import warnings
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from . import _residuals as rs
+from ._data import INITIAL, IdentificationWarning, initial_signals, initial_values
+from ._output import _noise_std
+from ._params import INITIAL_STATE_SCALES
+
+#: A continuity defect of a state signal that is not fitted is divided by this fraction
+#: of its ``INITIAL_STATE_SCALES`` (0.001 rad, rad/s; 0.1 m/s).
+DEFECT_SCALE = 0.1
+#: The fewest samples per segment (a shorter one carries little besides its own state).
+MIN_SEGMENT_SAMPLES = 5
+
+
+class Segments(NamedTuple):
+    """Where the segments of each log lie: ``starts[k]`` the sample indices (from the
+    log's first complete initial state) at which log ``k``'s segments begin,
+    ``lengths[k]`` the samples per segment row (the last one padded by repeating the
+    log's last sample, at weight 0)."""
+
+    starts: dict
+    lengths: dict
+
+
+def plan_segments(setup: rs.Setup, segment_duration: float, labels) -> Segments:
+    """The segments of every log of ``setup`` (a single-shooting ``Setup``)."""
+    starts, lengths = {}, {}
+    for data, logs in zip(setup.groups, setup.group_logs, strict=True):
+        for i, k in enumerate(logs):
+            t = np.asarray(data.time[i], float)
+            n = t.size
+            rate = (n - 1) / (t[-1] - t[0])
+            per = max(int(round(segment_duration * rate)), 1)
+            count = max(int(round((n - 1) / per)), 1)
+            step = int(np.ceil((n - 1) / count))
+            if step + 1 < MIN_SEGMENT_SAMPLES:
+                raise ValueError(
+                    f"identify(segment_duration={segment_duration:g}): {labels[k]} would be cut "
+                    f"into segments of {step + 1} samples; a segment needs at least "
+                    f"{MIN_SEGMENT_SAMPLES} (the log is sampled at {rate:.4g} Hz): pass a "
+                    "longer segment_duration."
+                )
+            starts[k] = list(range(0, n - 1, step))
+            lengths[k] = step + 1
+    return Segments(starts, lengths)
+
+
+def segment_setup(setup: rs.Setup, logs, model, segments: Segments):
+    """The multiple-shooting ``Setup`` (θ extended by the segment offsets, after the
+    single-shooting unknowns, starting at 0; each log's rows its segments) and per row
+    ``(log, segment)``."""
+    used = [j for j, s in enumerate(INITIAL) if s in initial_signals(setup.model)]
+    n_theta = setup.theta_start.shape[0]
+    dtype = setup.theta_start.dtype
+    offset_index = np.asarray(setup.offset_index)
+    rows, row_offsets, row_logs = [], [], []
+    position = n_theta
+    by_log = {k: (g, i) for g, ks in enumerate(setup.group_logs) for i, k in enumerate(ks)}
+    for k in sorted(by_log):
+        g, i = by_log[k]
+        data = jax.tree.map(lambda a, i=i: a[i], setup.groups[g])
+        init = initial_values(logs[k], k, model)
+        n, length = init.shape[0], segments.lengths[k]
+        starts = segments.starts[k]
+        for j, s in enumerate(starts):
+            index = np.minimum(s + np.arange(length), n - 1)
+            end = starts[j + 1] if j + 1 < len(starts) else n
+            own = (s + np.arange(length) < end)[:, None]
+            rows.append(
+                rs.LogData(
+                    time=data.time[index],
+                    measured=data.measured[index],
+                    weight=data.weight[index] * jnp.asarray(own, dtype),
+                    schedule=data.schedule,
+                    initial=jnp.asarray(init[s], dtype),
+                )
+            )
+            if j == 0:
+                row_offsets.append(offset_index[k])
+            else:
+                o = -np.ones(offset_index.shape[1], int)
+                o[used] = position + np.arange(len(used))
+                position += len(used)
+                row_offsets.append(o)
+            row_logs.append((k, j))
+    # Group the rows by length (a log's segments are all of one length).
+    by_length: dict[int, list[int]] = {}
+    for r, row in enumerate(rows):
+        by_length.setdefault(row.time.shape[0], []).append(r)
+    groups, group_rows, defects = [], [], []
+    for rs_ in by_length.values():
+        groups.append(jax.tree.map(lambda *xs: jnp.stack(xs), *[rows[r] for r in rs_]))
+        group_rows.append(tuple(rs_))
+        local = {row_logs[r]: a for a, r in enumerate(rs_)}
+        defects.append(
+            tuple((a, local[(k, j + 1)]) for (k, j), a in local.items() if (k, j + 1) in local)
+        )
+    plan = tuple(
+        (
+            j,
+            setup.signals.index(INITIAL[j]) if INITIAL[j] in setup.signals else -1,
+            DEFECT_SCALE * INITIAL_STATE_SCALES[INITIAL[j]],
+        )
+        for j in used
+    )
+    scale = np.full(position - n_theta, 1.0)
+    for a in range(n_theta, position):
+        scale[a - n_theta] = INITIAL_STATE_SCALES[INITIAL[used[(a - n_theta) % len(used)]]]
+    return dataclasses.replace(
+        setup,
+        theta_start=jnp.concatenate([setup.theta_start, jnp.zeros(position - n_theta, dtype)]),
+        scale=jnp.concatenate([setup.scale, jnp.asarray(scale, dtype)]),
+        groups=tuple(groups),
+        offset_index=jnp.asarray(np.stack(row_offsets)),
+        group_logs=tuple(group_rows),
+        offsets_fitted=True,
+        defects=tuple(defects),
+        defect_plan=plan,
+    ), row_logs
+
+
+def check_segment_starts(ms: rs.Setup, row_logs, labels) -> None:
+    """A one-line ``ValueError`` naming the log, the segment and its time span if the
+    logged sample a segment starts from is no state the model can start from (a segment
+    whose trial state is invalid falls back to it, as ``_residuals.predict`` says).
+    Evaluated eagerly, before anything is compiled; the first segment's start is the
+    log's, checked by ``_residuals.check_initial_states``."""
+    model, wind, _ = rs.parameters(ms, ms.theta_start)
+    for data, rows in zip(ms.groups, ms.group_logs, strict=True):
+        for a, r in enumerate(rows):
+            k, j = row_logs[r]
+            if j == 0:
+                continue
+            d = jax.tree.map(lambda v, a=a: v[a], data)
+            o = jnp.zeros(len(INITIAL), d.initial.dtype)
+            airspeed = float(d.initial[0])
+            why = rs._why_invalid(model, rs.initial_state(model, wind, d, o), d.time[0], airspeed)
+            if why is None:
+                continue
+            t = np.asarray(d.time, float)
+            raise ValueError(
+                f"identify: {labels[k]}, shooting segment {j} (t = {t[0]:.4g} to {t[-1]:.4g} s): "
+                f"its first sample is no state {type(model).__name__} can start from "
+                f"({why.rstrip('.')}; airspeed {airspeed:.4g} m/s, alpha "
+                f"{float(d.initial[1]):.4g} rad, beta {float(d.initial[2]):.4g} rad); mask that "
+                "sample (log.mask) or fix it, cut the log there (log.slice(t0, t1)), or pass "
+                "another segment_duration."
+            )
+
+
+def failed_segments(errors, setup: rs.Setup, row_logs, labels) -> list[str]:
+    """One message per segment whose simulation failed (predictions not finite)."""
+    messages = []
+    for e, data, rows in zip(errors, setup.groups, setup.group_logs, strict=True):
+        for a, r in enumerate(rows):
+            if np.all(np.isfinite(np.asarray(e[a]))):
+                continue
+            k, j = row_logs[r]
+            t = np.asarray(data.time[a], float)
+            messages.append(
+                f"{labels[k]}, shooting segment {j} (t = {t[0]:.4g} to {t[-1]:.4g} s): its "
+                "simulation failed (the model left its valid range from this segment's "
+                "start state, or ran out of steps); try start values nearer (initial=..., "
+                "initial='equation_error'), a shorter segment_duration, or cut the log "
+                "there (log.slice(t0, t1))"
+            )
+    return messages
+
+
+def shooting_stage(
+    setup: rs.Setup,
+    logs,
+    model,
+    segment_duration: float,
+    solver,
+    sigma,
+    *,
+    max_iterations: int,
+    noise_rounds: int,
+    noise_tol: float,
+    labels,
+):
+    """The multiple-shooting fit from ``setup``'s start values: its estimate of the
+    single-shooting unknowns (θ, to polish from), the noise σ, the solver steps taken and
+    the messages of segments that failed (each also an ``IdentificationWarning``)."""
+    segments = plan_segments(setup, float(segment_duration), labels)
+    ms, row_logs = segment_setup(setup, logs, model, segments)
+    check_segment_starts(ms, row_logs, labels)
+    dtype = setup.theta_start.dtype
+    x = jnp.zeros(ms.theta_start.shape[0], dtype)
+    iterations = 0
+    errors = None
+    for _ in range(noise_rounds):
+        x, _, steps, _, _, errors, _ = rs.solve_least_squares(
+            x, ms, jnp.asarray(sigma, dtype), solver, max_iterations
+        )
+        iterations += int(steps)
+        new_sigma, estimated = _noise_std(ms, errors)
+        change = np.max(np.abs(new_sigma / sigma - 1.0))
+        sigma = np.where(estimated, new_sigma, sigma)
+        if change < noise_tol:
+            break
+    messages = failed_segments(errors, ms, row_logs, labels)
+    for message in messages:
+        warnings.warn(f"identify: {message}.", IdentificationWarning, stacklevel=3)
+    theta = np.asarray(ms.theta_start + ms.scale * x, float)[: setup.theta_start.shape[0]]
+    return theta, sigma, iterations, messages

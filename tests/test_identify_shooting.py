@@ -1,0 +1,176 @@
+"""Multiple shooting (``identify(segment_duration=...)``): convergence from a rough start.
+
+The log is the issue-16 kind, shortened for the test budget: the glider of
+``tests/jsbsim_linear`` (the aerobatic aircraft's mass, inertia and geometry, the linear
+derivatives ``TRUTH``) flies 12 s from an untrimmed start (42 m/s, 2 000 m, α = 0,
+level: a large phugoid) through a 3-2-1-1 elevator input and aileron and rudder
+doublets, sampled noise-free at 25 Hz; airspeed, α, β, p, q, r and the Euler angles are
+fitted (no accelerometers). 14 derivatives start 30 % off the truth with random signs
+(seeded). The 20-start, 20-s version is ``benchmarks/bench_identify.py --rough-start``.
+
+Every fit here uses ``noise_rounds=2``: the log is noise-free, so the noise estimates
+only shrink towards the integration error round after round and never settle; later
+rounds refine digits far inside the tolerances below and do not decide convergence.
+Single and multiple shooting get the same options.
+"""
+
+import warnings
+
+import equinox as eqx
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from glider_case import glide_trim, glider, pulse
+
+import jaxaero as ja
+from jaxaero import identify
+from jaxaero._identify import IdentificationWarning
+from jaxaero.controls import Schedule
+from jaxaero.io import FlightLog
+
+# tests/test_identify.py's JSBSIM_COEFFICIENTS (tests/jsbsim_linear/.../linear.xml).
+TRUTH = dict(CL0=0.1, CL_alpha=4.8, CL_q=4.0, CL_de=0.4, CD0=0.03, CD_k=0.06)
+TRUTH.update(CY_beta=-0.35, CY_p=-0.04, CY_r=0.2, CY_dr=0.18, Cl_beta=-0.06, Cl_p=-0.45)
+TRUTH.update(Cl_r=0.1, Cl_da=-0.25, Cl_dr=0.015, Cm0=0.02, Cm_alpha=-0.6, Cm_q=-12.0)
+TRUTH.update(Cm_de=-1.2, Cn_beta=0.07, Cn_p=-0.03, Cn_r=-0.11, Cn_da=-0.01, Cn_dr=-0.07)
+PARAMS = ["CL0", "CL_alpha", "CL_q", "CD0", "CD_k", "Cm0", "Cm_alpha", "Cm_q", "Cm_de"]
+PARAMS += ["CY_beta", "Cl_beta", "Cl_p", "Cl_r", "Cn_beta"]
+SIGNALS = ("airspeed", "alpha", "beta", "p", "q", "r", "roll", "pitch", "yaw")
+AIRSPEED, ALTITUDE, RATE, DURATION = 42.0, 2000.0, 25.0, 12.0
+SEGMENT = 2.0  # s
+# Starts (seeds of the sign draws), chosen by running both formulations from eight (default
+# options): single shooting failed from seeds 1 and 7 (a wrong basin, derivatives 13 and 34
+# times off; 6 of 8 converged, two after 430-480 solver steps), multiple shooting converged
+# from both in 50-72 steps.
+STARTS = (1, 7)
+START_SINGLE_FAILS = 1
+
+
+def inputs(t, elevator0):
+    """3-2-1-1 elevator (0.02 rad, 0.5 s unit, from 1 s), aileron and rudder doublets."""
+    u, e = 0.5, 1.0
+    de = 0.02 * (
+        pulse(t, e, e + 3 * u)
+        - pulse(t, e + 3 * u, e + 5 * u)
+        + pulse(t, e + 5 * u, e + 6 * u)
+        - pulse(t, e + 6 * u, e + 7 * u)
+    )
+    da = 0.04 * (pulse(t, 6.0, 6.7) - pulse(t, 6.7, 7.4))
+    dr = 0.04 * (pulse(t, 9.0, 10.0) - pulse(t, 10.0, 11.0))
+    return elevator0 + de, da, dr
+
+
+@pytest.fixture(scope="module")
+def flight():
+    """The true model and its noise-free log."""
+    model = ja.SixDofSequential(glider(TRUTH))
+    _, _, elevator0 = glide_trim(TRUTH, airspeed=AIRSPEED, altitude=ALTITUDE)
+    ts = np.arange(0.0, DURATION + 1e-9, 1.0 / RATE)
+    de, da, dr = inputs(ts, elevator0)
+    schedule = Schedule(ts, ja.SixDofInputs(de, da, dr, 0.0 * ts))
+    y0 = model.initial_state(position_n=(0.0, 0.0, -ALTITUDE), airspeed=AIRSPEED, alpha=0.0)
+    traj = ja.simulate(model, y0, t1=ts[-1], ts=ts, controls=schedule, rtol=1e-10, atol=1e-10)
+    return model, FlightLog.from_trajectory(traj)
+
+
+def rough(model, seed):
+    """The truth with every fitted derivative 30 % off, the signs drawn with ``seed``."""
+    signs = np.random.default_rng(100 + seed).choice([-1.0, 1.0], len(PARAMS))
+    return eqx.tree_at(
+        lambda m: [getattr(m.aircraft.aero, n) for n in PARAMS],
+        model,
+        [jnp.asarray(TRUTH[n] * (1 + 0.3 * s)) for n, s in zip(PARAMS, signs, strict=True)],
+    )
+
+
+def fit(model, log, segment_duration):
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        res = identify(
+            model,
+            log,
+            PARAMS,
+            signals=SIGNALS,
+            segment_duration=segment_duration,
+            noise_rounds=2,
+        )
+    return res, [w for w in caught if issubclass(w.category, IdentificationWarning)]
+
+
+def near_truth(res) -> list[str]:
+    """The derivatives further from the truth than 2 standard errors, or 2 % where those
+    are smaller (a noise-free log: bounds of the integration error, far under 2 %)."""
+    return [
+        n
+        for n in PARAMS
+        if not abs(res.values[n] - TRUTH[n]) <= max(2 * res.stderr[n], 0.02 * abs(TRUTH[n]))
+    ]
+
+
+@pytest.fixture(scope="module")
+def fits(flight):
+    model, log = flight
+    multiple = {s: fit(rough(model, s), log, SEGMENT) for s in STARTS}
+    single = fit(rough(model, START_SINGLE_FAILS), log, None)
+    return multiple, single
+
+
+@pytest.mark.slow  # four fits of the glider (the fits fixture)
+def test_multiple_shooting_converges_where_single_shooting_does_not(fits):
+    multiple, (single, single_warnings) = fits
+    for seed, (res, caught) in multiple.items():
+        assert res.success, (seed, res.report())
+        assert not near_truth(res), (seed, near_truth(res))
+        assert not caught, (seed, [str(w.message) for w in caught])
+        assert "multiple shooting" in res.method
+        # The polish is single shooting: its bounds are finite, and of the parameters only.
+        assert set(res.values) == set(PARAMS)
+        assert all(0 < res.stderr[n] < 1e-2 * abs(TRUTH[n]) for n in PARAMS)
+    # From the same start single shooting lands elsewhere, and says so.
+    assert not (single.success and not near_truth(single))
+    assert not single.success
+    assert single.report().splitlines()[0].endswith(("NOT converged", "FAILED, no result:"))
+    assert single_warnings
+
+
+def test_invalid_segment_start_is_named(flight):
+    """A sample mid-log from which the model cannot start (β = 1.5 rad, past the 6-DoF
+    model's max_sideslip of 80°) at a segment's start: refused before anything is
+    compiled, naming the log, the segment and its time span, and what to try."""
+    model, log = flight
+    signals = {k: v.copy() for k, v in log.signals.items()}
+    signals["beta"][int(round(4.0 * RATE))] = 1.5  # the start of segment 2 (2 s segments)
+    bad = FlightLog(log.time, signals, name="spike")
+    match = r"log 0 \('spike'\), shooting segment 2 \(t = 4 to 6 s\): its first sample is no state"
+    with pytest.raises(ValueError, match=match + ".*max_sideslip.*mask that sample"):
+        identify(model, bad, PARAMS, signals=SIGNALS, segment_duration=SEGMENT)
+
+
+def test_segment_duration_refused():
+    model = ja.SixDofSequential(glider(TRUTH))
+    ts = np.arange(0.0, 2.0 + 1e-9, 1.0 / RATE)
+    log = FlightLog(
+        ts,
+        dict(
+            elevator=0 * ts,
+            aileron=0 * ts,
+            rudder=0 * ts,
+            airspeed=40 + 0 * ts,
+            alpha=0 * ts,
+            beta=0 * ts,
+            p=0 * ts,
+            q=0 * ts,
+            r=0 * ts,
+            roll=0 * ts,
+            pitch=0 * ts,
+            yaw=0 * ts,
+            altitude=1000 + 0 * ts,
+        ),
+    )
+    for bad in (0.0, -1.0, float("nan"), "2"):
+        with pytest.raises(ValueError, match=r"segment_duration=\.\.\.\) must be a positive"):
+            identify(model, log, ["Cm_q"], segment_duration=bad)
+    with pytest.raises(ValueError, match="needs method='output_error'"):
+        identify(model, log, ["Cm_q"], method="equation_error", segment_duration=1.0)
+    with pytest.raises(ValueError, match="segments of 3 samples; a segment needs at least 5"):
+        identify(model, log, ["Cm_q"], segment_duration=0.08)
