@@ -97,7 +97,11 @@ def identify(
 
     - ``model``: any ``jaxaero.AbstractModel``, e.g. ``jaxaero.SixDofSequential(aircraft)``
       with any aerodynamics and propulsion; its current values are the start values and
-      everything not in ``params`` stays fixed.
+      everything not in ``params`` stays fixed. Give it the Earth the log was flown in
+      (``earth=jaxaero.WGS84(origin_latitude=...)`` for a JSBSim log or a real flight): on
+      a flat Earth the Coriolis acceleration, 13 % of the side force of small lateral
+      manoeuvres at 47° N, biases the side-force derivatives of a fit without lateral
+      accelerometers (C_Y_β −2.8 %; ``benchmarks/identify_earth.py``).
     - ``logs``: a ``jaxaero.io.FlightLog`` or a list of them, fitted jointly. Each needs
       the model's inputs (``model.input_names``: ``elevator, aileron, rudder`` and
       ``throttle`` for a 6-DoF model, throttle only if the aircraft has propulsion), and
