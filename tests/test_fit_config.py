@@ -259,6 +259,10 @@ def test_bad_aircraft_values_are_refused_naming_the_file_and_key(tmp_path, capsy
         ('params = ["Cm_q"]\noptimizer = "bfgs"\n', "optimizer: unknown optimizer 'bfgs'"),
         ('params = ["Cm_q"]\njac = "central"\n', "jac: unknown jac 'central'"),
         ('params = ["Cm_q"]\nmodel = "point_mass"\n', "model: unknown model 'point_mass'"),
+        ('params = ["Cm_q"]\nearth = "round"\n', "earth: unknown earth 'round'"),
+        ('params = ["Cm_q"]\nsegment_duration = -2.0\n', "segment_duration: must be positive"),
+        ('params = ["Cm_q"]\nsensor_errors = { alpha = "bias" }\n',
+         "sensor_errors.alpha: must be a list"),
         ('params = ["Cm_q"]\nestimate_initial_state = "true"\n',
          "estimate_initial_state: must be true or false"),
         ('params = ["Cm_q"]\nmethd = "output_error"\n', "did you mean 'method'?"),
@@ -282,6 +286,38 @@ def test_bad_top_level_values_are_refused_naming_the_file_and_key(tmp_path, caps
     err = capsys.readouterr().err
     assert len(err.strip().splitlines()) == 1 and err.startswith(f"jaxaero fit: {path}: "), err
     assert message in err, err
+
+
+def test_earth_segments_and_sensor_errors_reach_identify(tmp_path, monkeypatch):
+    """``earth``/``latitude`` build the model's Earth; ``segment_duration`` and
+    ``sensor_errors`` are passed to ``identify`` as its keywords (captured here: no fit)."""
+    (tmp_path / "flight.csv").write_text("time,elevator\n0,0\n1,0\n")
+    path = _write(
+        tmp_path,
+        """
+        params = ["Cm_q"]
+        earth = "wgs84"
+        latitude = 47.0
+        segment_duration = 2.0
+        sensor_errors = { alpha = ["bias", "scale"], p = ["delay"] }
+        [aircraft]
+        name = "aerobatic"
+        [[logs]]
+        path = "flight.csv"
+        """,
+    )
+    seen = {}
+    monkeypatch.setattr(_cli, "identify", lambda model, logs, params, **kw: seen.update(
+        model=model, **kw))  # fmt: skip
+    _cli.run_config(path)
+    earth = seen["model"].earth
+    assert isinstance(earth, ja.WGS84) and float(earth.origin_latitude) == np.radians(47.0)
+    assert seen["segment_duration"] == 2.0
+    assert seen["sensor_errors"] == {"alpha": ("bias", "scale"), "p": ("delay",)}
+    flat = _cli.build_model(_cli.read_config(_write(tmp_path, DESCRIPTION + LOGS, "f.toml")), path)
+    assert isinstance(flat.earth, ja.FlatEarth)
+    with pytest.raises(ValueError, match="latitude: must be within ±90"):
+        _cli.build_model(dict(_cli.read_config(path), latitude=147.0), path)
 
 
 def test_fit_help_is_plain_text_with_a_valid_example(capsys):

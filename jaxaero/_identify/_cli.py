@@ -19,8 +19,8 @@ from pathlib import Path
 import numpy as np
 
 from .._config._aircraft import aircraft_from_config, check_aircraft
-from .._config._keys import ConfigError, Key, check, each, read_toml
-from .._config._registry import MODELS
+from .._config._keys import ConfigError, Key, check, each, join, read_toml, value
+from .._config._registry import EARTHS, MODELS
 from ..io import FlightLog
 from ..wind import Constant
 from ._identify import METHODS, identify
@@ -62,6 +62,12 @@ def _non_empty(items, where):
     return items
 
 
+def _sensor_errors(table, where):
+    """``{signal: ["bias", "scale", "delay"]}``: each value a list of names (checked by
+    ``identify``, which knows the fitted signals)."""
+    return {k: tuple(value(v, Key("list", items="str"), join(where, k))) for k, v in table.items()}
+
+
 LOG = {
     "path": Key("str", help="the log file, relative to the configuration file"),
     "format": Key("str", "csv", choices=FORMATS, what="log format"),
@@ -83,9 +89,13 @@ SCHEMA = {
     "initial": Key("str", None, choices=("equation_error",), what="initial method"),
     "signals": Key("list", None, items="str"),
     "estimate_initial_state": Key("bool", False),
+    "segment_duration": Key("float", None, positive=True, finite=True, help="s"),
+    "sensor_errors": Key("table", {}, convert=_sensor_errors),
     "jac": Key("str", "fwd", choices=tuple(ADJOINTS), what="jac"),
     "optimizer": Key("str", "levenberg_marquardt", choices=SOLVER_NAMES, what="optimizer"),
     "model": Key("str", "six_dof_sequential", choices=FIT_MODELS, what="model"),
+    "earth": Key("str", "flat", choices=EARTHS, what="earth"),
+    "latitude": Key("float", None, finite=True, help="deg"),
     "aircraft": Key("table", None),  # checked when the aircraft is built
     "wind": Key("table", {}, schema=WIND),
     "logs": Key("list", None, items=LOG),
@@ -163,7 +173,13 @@ def build_model(config: dict, path):
         aircraft = aircraft_from_config(config["aircraft"], "aircraft", Path(path).parent)
     except ConfigError as e:
         raise _in_file(path, e) from None
-    return MODELS.resolve(config["model"], "model").make()(aircraft)
+    latitude = config.get("latitude")
+    if latitude is not None and not -90.0 <= latitude <= 90.0:
+        raise _in_file(path, ConfigError(f"latitude: must be within ±90 (deg); got {latitude}"))
+    earth = EARTHS.resolve(config["earth"], "earth").make()(
+        origin_latitude=float(np.radians(0.0 if latitude is None else latitude))
+    )
+    return MODELS.resolve(config["model"], "model").make()(aircraft, earth=earth)
 
 
 def read_logs(config: dict, path) -> list:
@@ -214,6 +230,8 @@ def run_config(path) -> "tuple[object, dict]":
         wind=Constant(steady) if any(steady) else None,
         estimate_wind=wind["estimate"],
         estimate_initial_state=config["estimate_initial_state"],
+        sensor_errors=config["sensor_errors"] or None,
+        segment_duration=config["segment_duration"],
         # The configuration's names, as objects.
         solver=solver_named(config["optimizer"]),
         adjoint=ADJOINTS[config["jac"]],
