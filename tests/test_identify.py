@@ -333,6 +333,32 @@ def test_equation_error_noise_free(synthetic):
         assert ee.values[name] == pytest.approx(AEROBATIC[name], rel=0.15), name
 
 
+def test_equation_error_without_accelerometers(synthetic):
+    """A log without ``ax``, ``ay``, ``az`` (a small-aircraft flight test): the specific
+    force comes from the states' derivatives (``V̇_B + ω × V_B − g_B``, Savitzky–Golay over
+    5 samples at 25 Hz, as for the rates). The moment regressions are those of the log with
+    accelerometers (c.g. at the reference point: 1e-12); the well-excited force
+    derivatives come within 2 % (C_L_α, C_D0, C_D_k; measured 1.6, 0.6, 0.9 %) and 10 %
+    (C_L_δe, C_Y_β; 8.7, 6.3 %); every estimate keeps its sign. Weak regressors are left at
+    that: C_L_q is 69 % high and C_Y_δr 28 % low, because the lateral specific force is
+    the small difference of large terms (its error 0.035 m/s² RMS against a 0.08 m/s²
+    signal) — start values for output error, as the moments' are."""
+    model, ts, signals = synthetic
+    forces = ["CL0", "CL_alpha", "CL_q", "CL_de", "CD0", "CD_k", "CY_beta", "CY_dr"]
+    moments = ["Cm_alpha", "Cm_q", "Cm_de", "Cl_beta", "Cl_p", "Cl_da", "Cn_beta", "Cn_r"]
+    with_acc = identify(model, FlightLog(ts, signals), forces + moments, method="equation_error")
+    bare = FlightLog(ts, {k: v for k, v in signals.items() if k not in ("ax", "ay", "az")})
+    ee = identify(model, bare, forces + moments, method="equation_error")
+    for name in moments:
+        assert ee.values[name] == pytest.approx(with_acc.values[name], rel=1e-12), name
+    for name, rel in (("CL_alpha", 0.02), ("CD0", 0.02), ("CD_k", 0.02), ("CL_de", 0.1),
+                      ("CY_beta", 0.1)):  # fmt: skip
+        assert ee.values[name] == pytest.approx(AEROBATIC[name], rel=rel), name
+    for name in forces + moments:
+        if AEROBATIC[name] != 0.0:
+            assert np.sign(ee.values[name]) == np.sign(AEROBATIC[name]), name
+
+
 def test_report(draws, tmp_path):
     text = draws[0].report(out_dir=tmp_path)
     for name in PARAMS:

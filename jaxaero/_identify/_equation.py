@@ -7,7 +7,14 @@ Identification*, ch. 5):
   thrust ``T`` from the aircraft's propulsion model at the logged throttle;
 - body force coefficients from the accelerometers (specific force ``a``):
   ``C_X = (m a_x − T)/(q̄ S)``, ``C_Y = m a_y/(q̄ S)``, ``C_Z = m a_z/(q̄ S)``, and the
-  wind-axis ``(−C_D, C_Y, −C_L) = M_ĀB (C_X, C_Y, C_Z)``;
+  wind-axis ``(−C_D, C_Y, −C_L) = M_ĀB (C_X, C_Y, C_Z)``; for a log without
+  accelerometers (``ax``, ``ay``, ``az`` not all there), the specific force from the
+  measured states instead: ``a = V̇_B + ω × V_B − g_B`` with ``V_B = V (cos α cos β,
+  sin β, sin α cos β)`` differentiated as the rates are (below) and ``g_B`` from roll and
+  pitch (a flat Earth's gravity at the origin, calm or steady air: the air-relative
+  velocity then turns as the kinematic one). Differentiation smears fast motion, so
+  these force coefficients are start values like the moments', not the exact ones
+  accelerometers give;
 - moment coefficients from Euler's equation with body rates differentiated
   numerically (Savitzky–Golay, quadratic, over about 0.2 s):
   ``M = I ω̇ + ω × (I ω + h)``, referred to the aerodynamic reference point
@@ -54,6 +61,9 @@ _NEEDS = {
     "Cn": ("airspeed", "alpha", "beta", "p", "q", "r", "ax", "ay", "az"),
 }
 REGRESSORS = tuple(n for terms in EQUATIONS.values() for n in terms)
+ACCELEROMETERS = ("ax", "ay", "az")
+#: What replaces the accelerometers in a log without them (the specific force from states).
+_STATES_FOR_FORCE = ("airspeed", "alpha", "beta", "p", "q", "r", "roll", "pitch")
 DIFFERENTIATION_WINDOW = 0.2  # s, Savitzky–Golay window for the angular accelerations
 
 
@@ -66,6 +76,11 @@ def _log_coefficients(model, log, k, equations, wind):
     aircraft = model.aircraft
     check_inputs(log, k, model)
     needed = sorted({s for e in equations for s in _NEEDS[e]})
+    from_states = any(a in needed for a in ACCELEROMETERS) and not all(
+        _has(log, a) for a in ACCELEROMETERS
+    )
+    if from_states:  # no accelerometers: the specific force from the states' derivatives
+        needed = sorted((set(needed) - set(ACCELEROMETERS)) | set(_STATES_FOR_FORCE))
     missing = [s for s in needed if not _has(log, s)]
     if not (_has(log, "altitude") or _has(log, "down")):
         missing.append("altitude")
@@ -100,7 +115,7 @@ def _log_coefficients(model, log, k, equations, wind):
         else:
             sig[name] = np.zeros(time.size)
     rates = np.stack([sig.get(s, np.zeros(time.size)) for s in ("p", "q", "r")], axis=1)
-    if any(e in ("Cl", "Cm", "Cn") for e in equations):
+    if from_states or any(e in ("Cl", "Cm", "Cn") for e in equations):
         # A derivative is only as valid as every sample in its window.
         near_bad = np.convolve((~valid).astype(float), np.ones(window), mode="same") > 0
         valid &= ~near_bad
@@ -118,7 +133,10 @@ def _log_coefficients(model, log, k, equations, wind):
         )
     )
     mass = float(aircraft.mass)
-    acc = np.stack([sig.get(s, np.zeros(time.size)) for s in ("ax", "ay", "az")], axis=1)
+    if from_states:
+        acc = _specific_force(model, sig, rates, dt, window)
+    else:
+        acc = np.stack([sig.get(s, np.zeros(time.size)) for s in ACCELEROMETERS], axis=1)
     force_b = mass * acc - np.stack([thrust, 0 * thrust, 0 * thrust], axis=1)  # aerodynamic, N
     c_b = force_b / qs[:, None]
     ca, sa, cb, sb = np.cos(alpha), np.sin(alpha), np.cos(beta), np.sin(beta)
@@ -163,6 +181,23 @@ def _log_coefficients(model, log, k, equations, wind):
         valid &= np.abs(alpha) < 0.9 * float(aero.alpha_stall)
     valid &= v > 0
     return out, reg, valid, time
+
+
+def _specific_force(model, sig, rates, dt, window) -> np.ndarray:
+    """``a = V̇_B + ω × V_B − g_B`` (m/s², body axes) from airspeed, α, β, the body rates,
+    roll and pitch: what accelerometers would read, in calm or steady air."""
+    v, alpha, beta = sig["airspeed"], sig["alpha"], sig["beta"]
+    v_b = v[:, None] * np.stack(
+        [np.cos(alpha) * np.cos(beta), np.sin(beta), np.sin(alpha) * np.cos(beta)], axis=1
+    )
+    v_dot = np.stack([_derivative(v_b[:, j], dt, window) for j in range(3)], axis=1)
+    earth = model.earth
+    g = float(jnp.linalg.norm(earth.gravity_o(earth.position_from_n(jnp.zeros(3)))))
+    roll, pitch = sig["roll"], sig["pitch"]
+    g_b = g * np.stack(
+        [-np.sin(pitch), np.sin(roll) * np.cos(pitch), np.cos(roll) * np.cos(pitch)], axis=1
+    )
+    return v_dot + np.cross(rates, v_b) - g_b
 
 
 def _check_linear(model) -> None:

@@ -90,8 +90,10 @@ def identify(
       ones to quote where they differ markedly, as the report does.
     - **Equation error** (``method="equation_error"``): linear least squares of the force
       and moment coefficients derived from the measured states on the regressors of
-      ``LinearAero``. Fast, needs no simulation, but biased by noise in the regressors:
-      use it for start values (``initial="equation_error"``).
+      ``LinearAero`` (the forces from the accelerometers, or, in a log without them, from
+      the differentiated airspeed, α, β, rates and attitude). Fast, needs no simulation,
+      but biased by noise in the regressors: use it for start values
+      (``initial="equation_error"``).
 
     **Arguments:**
 
