@@ -8,9 +8,11 @@ FCS components: the static ones and, in continuous time with their states in the
 state (``state.engine["fcs"]``), filters, integrators, PIDs (``kd`` on ``<pvdot>`` or on a
 filtered derivative of the input), actuators and kinematic transitions
 (`SUPPORTED_COMPONENTS`; see `DynamicComponent`).
-Propulsion: turbine engines with direct thrusters, their spools as continuous states
-(``state.engine["engines"]``; `SUPPORTED_ENGINES`, `SUPPORTED_THRUSTERS`). Not yet: other
-engines and thrusters, sensors and the other components of `UNSUPPORTED_COMPONENTS`,
+Propulsion: turbine engines with direct thrusters, their spools as continuous states, and
+piston engines with fixed-pitch propellers, their propeller RPM and manifold pressure as
+continuous states (``state.engine["engines"]``; `SUPPORTED_ENGINES`,
+`SUPPORTED_THRUSTERS`). Not yet: other engines, variable-pitch propellers, superchargers,
+nozzles and rotors, sensors and the other components of `UNSUPPORTED_COMPONENTS`,
 ground reactions. Everything not supported is refused with the file, the element and its
 line.
 

@@ -62,6 +62,7 @@ from ._fcs import TRACKING_GAIN, DynamicComponent
 from ._functions import Environment, Property, check_graph, normalise, read_path
 from ._initial import initial_keywords
 from ._parse import Parsed, aircraft_file, parse
+from ._piston import Piston, PistonValue
 from ._propulsion import SpoolValue, Turbine, density_altitude_ft, indexed, parse_engines
 
 FT = 0.3048  # m
@@ -114,6 +115,13 @@ STATE_PROPERTIES = (
     "atmosphere/rho-slugs_ft3",
     "atmosphere/sigma",
     "atmosphere/density-altitude",
+    "atmosphere/P-psf",
+    "atmosphere/T-R",
+    "atmosphere/a-fps",
+    "propulsion/pt-lbs_sqft",
+    "velocities/pi-rad_sec",
+    "velocities/qi-rad_sec",
+    "velocities/ri-rad_sec",
     "position/h-sl-ft",
     "position/h-agl-ft",
     "attitude/phi-rad",
@@ -164,9 +172,11 @@ class JSBSimInputs(eqx.Module):
     ``fcs`` (the value of every property its FCS components define, e.g.
     ``fcs/elevator-pos-rad``) and ``aero`` (the aerodynamic-state properties the model
     computed for the functions: ``aero/cl-squared`` and, unless ``alphadot='refuse'``,
-    ``aero/alphadot-rad_sec``, ``aero/betadot-rad_sec``) and ``propulsion`` (each engine's
-    ``propulsion/engine[i]/n1``, ``n2`` (%) and ``thrust-lbs`` (lbf); engine 0 without
-    ``[0]``), JSBSim's units. ``throttle``: ``fcs/throttle-cmd-norm`` (engine 0's)."""
+    ``aero/alphadot-rad_sec``, ``aero/betadot-rad_sec``) and ``propulsion`` (each turbine's
+    ``propulsion/engine[i]/n1``, ``n2`` (%) and ``thrust-lbs`` (lbf); each piston engine's
+    ``thrust-lbs``, ``engine-rpm``, ``propeller-rpm``, ``power-hp``, ``map-inhg`` … (the
+    names of ``jaxaero.jsbsim._piston.PUBLISHED``); engine 0 without ``[0]``), JSBSim's
+    units. ``throttle``: ``fcs/throttle-cmd-norm`` (engine 0's)."""
 
     commands: dict
     fcs: dict
@@ -234,8 +244,9 @@ class JSBSimModel(AbstractModel):
     """A JSBSim aircraft flown on jaxaero's sequential 6-DoF equations (`load` builds it).
 
     **In flight only**: no ground reactions (contacts are not read). Propulsion: turbine
-    engines with direct thrusters (below); other engines are refused, or every engine is
-    ignored with ``load(..., without_propulsion=True)``. State:
+    engines with direct thrusters, piston engines with fixed-pitch propellers (below);
+    other engines are refused, or every engine is ignored with
+    ``load(..., without_propulsion=True)``. State:
     ``jaxaero.SixDofState``. Inputs: a dict keyed by JSBSim property names
     (``input_names``: the pilot commands ``fcs/elevator-cmd-norm``, ``fcs/aileron-cmd-norm``
     …, the file's declared ``<property value=...>``, and surface positions that no
@@ -303,6 +314,25 @@ class JSBSimModel(AbstractModel):
     with ``propulsion/fuel_freeze``). `propulsion_properties` evaluates the engines at
     given JSBSim properties. Trim: the unknowns include ``fcs/throttle-cmd-norm``, applied
     to every engine (`trim_inputs`), and ``result.state`` has the spools at rest.
+
+    **Piston engines.** Each ``<engine>`` with a ``piston_engine`` and a fixed-pitch
+    ``propeller`` (`Piston`, equations in ``jaxaero.jsbsim._piston``) runs from the start
+    with both magnetos on (no start, stop or starvation). Its state is
+    ``state.engine["engines"][prefix] = (RPM_p, MAP)``: the propeller RPM, from engine minus
+    propeller torque over the propeller's ``ixx`` (``FGPropeller::Calculate``'s per-frame
+    step as an ODE), and the manifold pressure (Pa), following its target with the file's
+    ``man-press-lag`` (``FGPiston::doMAP``'s per-frame lag as an ODE; JSBSim sets it at once
+    where the lag is below its time step). The power is ``FGPiston``'s (air flow,
+    mixture, friction and pumping losses); the propeller's thrust and power from its
+    ``C_THRUST``, ``C_POWER`` (and ``CT_MACH``, ``CP_MACH``) tables of the advance ratio;
+    the force acts along the thruster's axis at its location shifted by the P-factor, and
+    the moment adds the engine's torque reaction and JSBSim's gyroscopic term. Inputs:
+    ``fcs/throttle-cmd-norm[i]`` and ``fcs/mixture-cmd-norm[i]`` (default 1), setting
+    ``fcs/throttle-pos-norm[i]``, ``fcs/mixture-pos-norm[i]`` unless the FCS does. At rest
+    (`state_from`, `fcs_at_rest`, trim) the RPM balances engine and propeller power, as
+    JSBSim's ``GetSteadyState`` after ``propulsion/set-running``. Temperatures (CHT, EGT,
+    oil) are not modelled (nothing in the thrust reads them; a file that does is refused
+    at the read), nor superchargers, variable pitch or constant speed (refused).
     """
 
     aircraft: Aircraft
@@ -347,8 +377,12 @@ class JSBSimModel(AbstractModel):
         return out
 
     # -- properties ---------------------------------------------------------------------
-    def state_properties(self, alpha, beta, ctx, rates_a, omega_eb_b, dcm_o_b, q_o_b) -> dict:
-        """JSBSim's flight-state properties (its names and units) at one evaluation."""
+    def state_properties(
+        self, alpha, beta, ctx, rates_a, omega_eb_b, dcm_o_b, q_o_b, omega_ib_b=None
+    ) -> dict:
+        """JSBSim's flight-state properties (its names and units) at one evaluation
+        (``omega_ib_b``: the inertial body rates, rad/s; default ``omega_eb_b``)."""
+        omega_ib_b = omega_eb_b if omega_ib_b is None else omega_ib_b
         m = self.aircraft.aero.metrics
         vt = ctx.airspeed / FT
         qbar = ctx.dynamic_pressure / (LBF / FT**2)
@@ -371,6 +405,13 @@ class JSBSimModel(AbstractModel):
             "atmosphere/rho-slugs_ft3": ctx.air.density / (SLUG / FT**3),
             "atmosphere/sigma": ctx.air.density / self.atmosphere(0.0).density,
             "atmosphere/density-altitude": density_altitude_ft(ctx.air.density),
+            "atmosphere/P-psf": ctx.air.pressure / (LBF / FT**2),
+            "atmosphere/T-R": ctx.air.temperature * 1.8,
+            "atmosphere/a-fps": ctx.air.speed_of_sound / FT,
+            "propulsion/pt-lbs_sqft": total_pressure(ctx.air.pressure, ctx.mach) / (LBF / FT**2),
+            "velocities/pi-rad_sec": omega_ib_b[0],
+            "velocities/qi-rad_sec": omega_ib_b[1],
+            "velocities/ri-rad_sec": omega_ib_b[2],
             "position/h-sl-ft": h,
             "position/h-agl-ft": h,
             "attitude/phi-rad": roll,
@@ -386,8 +427,9 @@ class JSBSimModel(AbstractModel):
     # -- dynamics -----------------------------------------------------------------------
     @property
     def engines(self) -> tuple:
-        """The engines (`Turbine`, each the definition of its ``thrust-lbs``), in order."""
-        found = [d for d in self.aircraft.aero.fcs.values() if isinstance(d, Turbine)]
+        """The engines (`Turbine`, `Piston`: each the definition of its ``thrust-lbs``), in
+        order."""
+        found = [d for d in self.aircraft.aero.fcs.values() if isinstance(d, (Turbine, Piston))]
         return tuple(sorted(found, key=lambda e: e.index))
 
     @property
@@ -468,7 +510,14 @@ class JSBSimModel(AbstractModel):
             omega_ob_b = omega_eb_b - matvec3(dcm_b_o, ctx.transport_rate_o)
             rates_a = aerodynamic_rates(omega_eb_b, dcm_b_o, ctx.wind.rotation_o)
             props = self.state_properties(
-                state.alpha, state.beta, ctx, rates_a, omega_eb_b, dcm_b_o.T, q_o_b
+                state.alpha,
+                state.beta,
+                ctx,
+                rates_a,
+                omega_eb_b,
+                dcm_b_o.T,
+                q_o_b,
+                state.body_rates,
             )
             env = Environment({**props, **rates, **commands, **given}, definitions)
             return env, omega_ob_b, rates_a
@@ -520,7 +569,7 @@ class JSBSimModel(AbstractModel):
         elif engines:
             extra["engines"] = {e.prefix: e.derivative(given[e.key], env) for e in engines}
         computed = ("aero/cl-squared", *RATE_PROPERTIES)
-        published = [e.function(n) for e in engines for n in ("n1", "n2", "thrust-lbs")]
+        published = [e.function(n) for e in engines for n in e.published]
         applied = JSBSimInputs(
             commands,
             fcs,
@@ -581,17 +630,19 @@ class JSBSimModel(AbstractModel):
     def propulsion_properties(self, properties: dict) -> dict:
         """The engines' forces at given JSBSim property values, without integration (to
         check the engine models along a JSBSim flight): ``properties`` (JSBSim's names,
-        ``[0]`` optional) gives each engine's ``propulsion/engine[i]/n1`` and ``n2`` and
-        what the engines read (``fcs/throttle-pos-norm[i]``, ``velocities/mach``,
-        ``atmosphere/density-altitude``, …). Returns each ``propulsion/engine[i]/
-        thrust-lbs`` and the total ``forces/fb[xyz]-prop-lbs`` (body axes, lbf) and
+        ``[0]`` optional) gives each engine's state (a turbine's ``propulsion/engine[i]/n1``
+        and ``n2``, a piston's ``propeller-rpm`` and ``map-pa``) and what the engines read
+        (``fcs/throttle-pos-norm[i]``, ``velocities/mach``, ``atmosphere/density-altitude``,
+        ``atmosphere/P-psf``, ``velocities/u-aero-fps`` …). Returns each engine's published
+        properties (``thrust-lbs``; a piston's ``power-hp``, ``propeller-torque-ftlb`` …)
+        and the total ``forces/fb[xyz]-prop-lbs`` (body axes, lbf) and
         ``moments/[lmn]-prop-lbsft`` (about the c.g., lbf ft), as JSBSim names them."""
         given = {normalise(k): jnp.asarray(v) for k, v in properties.items()}
         for e in self.engines:
-            given[e.key] = jnp.stack([given[e.function("n1")], given[e.function("n2")]])
+            given[e.key] = e.state_from_properties(given)
         aero = self.aircraft.aero
         env = Environment(given, {**aero.functions, **aero.fcs})
-        out = {e.function("thrust-lbs"): env.get(e.function("thrust-lbs")) for e in self.engines}
+        out = {e.function(n): env.get(e.function(n)) for e in self.engines for n in e.published}
         force = sum((e.force_moment(env)[0] for e in self.engines), jnp.zeros(3))
         moment = sum((e.force_moment(env)[1] for e in self.engines), jnp.zeros(3))
         out.update({f"forces/fb{a}-prop-lbs": force[i] for i, a in enumerate("xyz")})
@@ -735,7 +786,18 @@ class JSBSimModel(AbstractModel):
         return state
 
 
-_STATEFUL = (DynamicComponent, Turbine, SpoolValue)
+_STATEFUL = (DynamicComponent, Turbine, SpoolValue, Piston, PistonValue)
+
+
+def total_pressure(pressure, mach):
+    """``propulsion/pt-lbs_sqft`` in the unit of ``pressure``: the pitot total pressure,
+    isentropic below Mach 1, Rayleigh's pitot formula above (``FGAuxiliary::
+    PitotTotalPressure``, γ = 1.4)."""
+    subsonic = pressure * (1.0 + 0.2 * mach**2) ** 3.5
+    m = jnp.maximum(mach, 1.0)
+    coeff = 1.2**3.5 * 6.0**2.5
+    supersonic = pressure * coeff * m**7 / (7.0 * m * m - 1.0) ** 2.5
+    return jnp.where(mach < 1.0, subsonic, supersonic)
 
 
 def _engine_inputs(engines, definitions: dict, reads: dict, inputs: dict, aliases: dict):
@@ -781,8 +843,8 @@ def load(
       use them are dropped; ``"refuse"``: a file that reads them is refused.
     - ``without_propulsion``: if true, the ``<engine>``s are not read and the aircraft
       flies with no thrust (its tanks still weigh their initial contents); default false:
-      turbine engines with direct thrusters are modelled (see `JSBSimModel`), any other
-      engine or thruster is refused.
+      turbine engines with direct thrusters and piston engines with fixed-pitch propellers
+      are modelled (see `JSBSimModel`), any other engine or thruster is refused.
     - ``tracking_gain`` (1/s, default ``TRACKING_GAIN`` = 100): the gain ``k`` with which
       rate-limited actuators, kinematic transitions and hysteresis follow their target in
       continuous time (``x' = clip(k (v - x), -rate, rate)``; JSBSim limits per frame).
@@ -809,8 +871,14 @@ def load(
     reverser angle the FCS sets), engine and thruster files read from the aircraft's
     ``Engines`` folder or ``<root>/engine``; running from the start, no fuel burn
     (``tsfc``, ``atsfc`` are read and unused; tanks keep their contents), no water
-    injection (refused). Piston, turboprop, rocket and electric engines, propellers,
-    nozzles and rotors are refused (``load(..., without_propulsion=True)`` flies such an
+    injection (refused); ``piston_engine``s (``FGPiston``'s running engine: manifold
+    pressure with its lag, air and fuel flow, ``bsfc`` or JSBSim's default, the
+    ``MIXTURE`` table, friction and pumping losses; no superchargers) with fixed-pitch
+    ``propeller``s (``C_THRUST``, ``C_POWER``, ``CT_MACH``, ``CP_MACH``, ``ct_factor``,
+    ``cp_factor``, ``gearratio``, ``ixx``, ``sense``, ``p_factor``), the propeller RPM and
+    manifold pressure as states. Turboprop, rocket and electric engines, variable-pitch
+    propellers, propellers on turbines, nozzles and rotors are refused
+    (``load(..., without_propulsion=True)`` flies such an
     aircraft without thrust). Ground reactions are not read: in flight only. Everything
     else (sensors, ``<delay>``, ...) is refused with a one-line ``ValueError`` naming the
     file, the element and its line.

@@ -1,5 +1,6 @@
 """JSBSim's propulsion (``FGPropulsion``): turbine engines (``FGTurbine``) with their
-``direct`` thrusters (``FGThruster``), in continuous time.
+``direct`` thrusters (``FGThruster``), in continuous time; piston engines with their
+propellers are in ``jaxaero.jsbsim._piston``.
 
 Per engine ``i`` (``FGTurbine::Run``, the running phase), with ``T`` its throttle
 ``fcs/throttle-pos-norm[i]`` (above 1: ``T = 1`` and the excess ``A = T - 1`` is the
@@ -32,10 +33,10 @@ engine's own ``<location>``/``<orient>`` are ignored, as JSBSim ignores them.
 Engines are running from the start (JSBSim's ``propulsion/set-running = -1``): no
 start, spin-up, cut-off, stall or seizure phase, no starvation. Fuel burn is not modelled
 (``tsfc``, ``atsfc`` are read, the tanks weigh their initial contents throughout); water
-injection (``<injected>1``) is refused. Other engines (``piston_engine``,
-``turboprop_engine``, ``rocket_engine``, ``electric_engine``, ``brushless_dc_motor``) and
-thrusters (``propeller``, ``nozzle``, ``rotor``) are refused with the file, the element
-and its line.
+injection (``<injected>1``) is refused. Other engines (``turboprop_engine``,
+``rocket_engine``, ``electric_engine``, ``brushless_dc_motor``), thrusters (``nozzle``,
+``rotor``; a ``propeller`` on a turbine) are refused with the file, the element and its
+line.
 """
 
 from __future__ import annotations
@@ -52,14 +53,15 @@ from ..atmosphere._atmosphere import _H_BASE, _LAPSE, _P_BASE, _T_BASE, G0, R0_G
 from ._aerodynamics import structural_to_body
 from ._fcs import STATE_KEY
 from ._functions import Function, Property, parse_function
+from ._piston import piston_engine
 from ._xml import Node, convert, fail, number, read_xml, triplet
 
-SUPPORTED_ENGINES = frozenset({"turbine_engine"})
+SUPPORTED_ENGINES = frozenset({"turbine_engine", "piston_engine"})
 UNSUPPORTED_ENGINES = frozenset(
-    {"piston_engine", "turboprop_engine", "rocket_engine", "electric_engine", "brushless_dc_motor"}
+    {"turboprop_engine", "rocket_engine", "electric_engine", "brushless_dc_motor"}
 )
-SUPPORTED_THRUSTERS = frozenset({"direct"})
-UNSUPPORTED_THRUSTERS = frozenset({"propeller", "nozzle", "rotor"})
+SUPPORTED_THRUSTERS = frozenset({"direct", "propeller"})  # a propeller on a piston engine
+UNSUPPORTED_THRUSTERS = frozenset({"nozzle", "rotor"})
 #: ``FGTurbine``'s numbers: element -> (field, default).
 _TURBINE_NUMBERS = {
     "milthrust": ("milthrust", 10000.0),
@@ -153,8 +155,12 @@ def _angles(node: Node) -> tuple:
 def parse_thruster(node: Node, folder: Path, root: Path | None, cg_in) -> Thruster:
     """The ``<thruster>`` of an ``<engine>`` (``FGThruster``'s constructor)."""
     kind = _document(node, folder, root, "thruster", SUPPORTED_THRUSTERS | UNSUPPORTED_THRUSTERS)
-    if kind.tag in UNSUPPORTED_THRUSTERS:
-        raise fail(kind, f"the <{kind.tag}> thruster is not supported yet by jaxaero.jsbsim.")
+    if kind.tag != "direct":
+        raise fail(
+            kind,
+            f"the <{kind.tag}> thruster is not supported yet by jaxaero.jsbsim on a turbine "
+            "engine (only direct; propellers on piston engines).",
+        )
     for child in kind.children:
         if child.tag not in ("documentation", "description"):
             raise fail(child, f"<{child.tag}> in a <direct> thruster is not supported yet.")
@@ -225,6 +231,12 @@ class Turbine(eqx.Module):
 
     def function(self, name: str) -> str:
         return f"{self.prefix}/{name}"
+
+    published = ("n1", "n2", "thrust-lbs")  # what JSBSimInputs.propulsion reports
+
+    def state_from_properties(self, given: dict):
+        """The state from JSBSim's ``n1`` and ``n2`` in ``given``."""
+        return jnp.stack([given[self.function("n1")], given[self.function("n2")]])
 
     def _read(self, name: str) -> Property:
         return Property(name, 1.0, self.where)
@@ -448,17 +460,22 @@ def parse_engines(engines: list, folder: Path, root: Path | None, cg_in, fcs: se
             raise fail(
                 document,
                 f"the <{document.tag}> engine is not supported yet by jaxaero.jsbsim (only "
-                "turbine_engine); load(..., without_propulsion=True) flies the aircraft "
-                "without thrust.",
+                "turbine_engine, piston_engine); load(..., without_propulsion=True) flies the "
+                "aircraft without thrust.",
             )
         thruster_node = engine.find("thruster")
         if thruster_node is None:
             raise fail(engine, "an <engine> needs a <thruster> (JSBSim's too).")
-        thruster = parse_thruster(thruster_node, folder, root, cg_in)
-        turbine, functions = _turbine(document, i, engine, thruster, fcs)
-        turbine = dataclasses.replace(turbine, tracking_gain=gain)
-        out.append(turbine)
-        definitions.update(turbine.definitions(functions))
+        if document.tag == "piston_engine":
+            unit, functions = piston_engine(
+                document, i, engine, thruster_node, folder, root, cg_in, _document
+            )
+        else:
+            thruster = parse_thruster(thruster_node, folder, root, cg_in)
+            unit, functions = _turbine(document, i, engine, thruster, fcs)
+            unit = dataclasses.replace(unit, tracking_gain=gain)
+        out.append(unit)
+        definitions.update(unit.definitions(functions))
     return tuple(out), definitions
 
 
