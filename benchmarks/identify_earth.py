@@ -50,7 +50,7 @@ import numpy as np  # noqa: E402
 import jaxaero as ja  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
-from glider_case import AREA, MASS, glide_trim, glider, pulse  # noqa: E402
+from glider_case import AREA, MASS, doublet, glide_trim, glider, three_two_one_one  # noqa: E402
 from test_identify import (  # noqa: E402
     FT,
     JSBSIM_COEFFICIENTS,
@@ -67,15 +67,9 @@ OMEGA = 7.292115e-5  # rad/s, the Earth's rotation (WGS-84)
 
 def manoeuvre(t, elevator0):
     """3-2-1-1 elevator from 1 s, aileron doublet at 8 s, rudder doublet at 12 s (rad)."""
-    u, e = 0.6, 1.0
-    de = 0.02 * (
-        pulse(t, e, e + 3 * u)
-        - pulse(t, e + 3 * u, e + 5 * u)
-        + pulse(t, e + 5 * u, e + 6 * u)
-        - pulse(t, e + 6 * u, e + 7 * u)
-    )
-    da = 0.04 * (pulse(t, 8.0, 8.5) - pulse(t, 8.5, 9.0))
-    dr = 0.04 * (pulse(t, 12.0, 12.5) - pulse(t, 12.5, 13.0))
+    de = three_two_one_one(t, start=1.0, unit=0.6, amplitude=0.02)
+    da = doublet(t, start=8.0, half=0.5, amplitude=0.04)
+    dr = doublet(t, start=12.0, half=0.5, amplitude=0.04)
     return elevator0 + de, da, dr
 
 

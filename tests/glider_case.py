@@ -71,3 +71,16 @@ def glide_trim(c, airspeed=AIRSPEED, altitude=ALTITUDE, g=9.80665, mass=MASS, ar
 def pulse(t, t0, t1, ramp=0.1):
     """1 between ``t0`` and ``t1`` (s), 0 outside, linear ramps of ``ramp`` s centred on both."""
     return np.clip((t - t0) / ramp + 0.5, 0, 1) * np.clip((t1 - t) / ramp + 0.5, 0, 1)
+
+
+def three_two_one_one(t, start, unit, amplitude):
+    """A 3-2-1-1 input: +, −, +, − pulses of 3, 2, 1, 1 ``unit`` s from ``start``."""
+    edges = start + unit * np.array([0.0, 3.0, 5.0, 6.0, 7.0])
+    signs = (1.0, -1.0, 1.0, -1.0)
+    pulses = zip(signs, edges[:-1], edges[1:], strict=True)
+    return amplitude * sum(s * pulse(t, a, b) for s, a, b in pulses)
+
+
+def doublet(t, start, half, amplitude):
+    """A doublet: + for ``half`` s from ``start``, then − for ``half`` s."""
+    return amplitude * (pulse(t, start, start + half) - pulse(t, start + half, start + 2 * half))

@@ -36,9 +36,10 @@ from glider_case import (
     AIRSPEED,
     ALTITUDE,
     NOISE,
+    doublet,
     glide_trim,
     glider,
-    pulse,
+    three_two_one_one,
 )
 
 import jaxaero as ja
@@ -97,15 +98,9 @@ FT = 0.3048
 
 def manoeuvre(t, elevator0):
     """3-2-1-1 elevator (0.02 rad, 0.6 s unit, from 1 s), aileron and rudder doublets."""
-    u, e = 0.6, 1.0
-    de = 0.02 * (
-        pulse(t, e, e + 3 * u)
-        - pulse(t, e + 3 * u, e + 5 * u)
-        + pulse(t, e + 5 * u, e + 6 * u)
-        - pulse(t, e + 6 * u, e + 7 * u)
-    )
-    da = 0.04 * (pulse(t, 6.5, 7.0) - pulse(t, 7.0, 7.5))
-    dr = 0.04 * (pulse(t, 9.0, 9.5) - pulse(t, 9.5, 10.0))
+    de = three_two_one_one(t, start=1.0, unit=0.6, amplitude=0.02)
+    da = doublet(t, start=6.5, half=0.5, amplitude=0.04)
+    dr = doublet(t, start=9.0, half=0.5, amplitude=0.04)
     return elevator0 + de, da, dr
 
 

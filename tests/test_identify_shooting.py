@@ -20,7 +20,7 @@ import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from glider_case import glide_trim, glider, pulse
+from glider_case import doublet, glide_trim, glider, three_two_one_one
 
 import jaxaero as ja
 from jaxaero import identify
@@ -48,15 +48,9 @@ START_SINGLE_FAILS = 1
 
 def inputs(t, elevator0):
     """3-2-1-1 elevator (0.02 rad, 0.5 s unit, from 1 s), aileron and rudder doublets."""
-    u, e = 0.5, 1.0
-    de = 0.02 * (
-        pulse(t, e, e + 3 * u)
-        - pulse(t, e + 3 * u, e + 5 * u)
-        + pulse(t, e + 5 * u, e + 6 * u)
-        - pulse(t, e + 6 * u, e + 7 * u)
-    )
-    da = 0.04 * (pulse(t, 6.0, 6.7) - pulse(t, 6.7, 7.4))
-    dr = 0.04 * (pulse(t, 9.0, 10.0) - pulse(t, 10.0, 11.0))
+    de = three_two_one_one(t, start=1.0, unit=0.5, amplitude=0.02)
+    da = doublet(t, start=6.0, half=0.7, amplitude=0.04)
+    dr = doublet(t, start=9.0, half=1.0, amplitude=0.04)
     return elevator0 + de, da, dr
 
 
