@@ -105,21 +105,9 @@ def _release_compiled_programs():
         _release()
 
 
-#: A worker's resident memory (GB) above which compiled programs are released when a test
-#: file starts (its tests rarely reuse another file's programs).
-_RELEASE_AT_FILE_START_GB = 0.8
-
-
 @pytest.fixture(scope="module", autouse=True)
 def _record_file_peak(request):
-    """When a test file starts, a worker above 0.8 GB drops the compiled programs of the
-    files before it: the per-test release leaves up to 1.2 GB, and a file whose first
-    fixture compiles 0.9 GB (the c172x trim of ``test_jsbsim_piston``) then peaked at
-    2.07 GB on CI. With ``$JAXAERO_TEST_MEMORY_LOG`` set: each file's own peak memory,
-    logged."""
-    keep = os.environ.get("JAXAERO_TEST_KEEP_COMPILED") == "1"
-    if not keep and _resident_gb() > _RELEASE_AT_FILE_START_GB:
-        _release()
+    """With ``$JAXAERO_TEST_MEMORY_LOG`` set: each file's own peak memory, logged."""
     _reset_peak()
     yield
     _record_peak(request.module.__name__)
