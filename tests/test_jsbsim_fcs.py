@@ -21,6 +21,11 @@ kinematic) against JSBSim itself, live (pip ``jsbsim``).
   flap position against JSBSim's.
 - A pid's ``kd`` without ``pvdot`` (JSBSim differences the input): the exact lag of ours.
 - Bad input: a missing coefficient, an unsupported element.
+- Systems left out (``exclude_systems``): what they define becomes inputs; the c172x's
+  autopilot outputs at JSBSim's autopilot-off values.
+- The stall hysteresis (``<hysteresis_limits>``) latched as JSBSim's, frame by frame.
+- ``<external_reactions>``: forces and moments in every frame against JSBSim's, and their
+  change to the equations of motion.
 """
 
 import re
@@ -33,6 +38,7 @@ import numpy as np
 import pytest
 
 import jaxaero as ja
+from jaxaero.jsbsim._functions import Environment
 
 jsbsim = pytest.importorskip("jsbsim")
 
@@ -537,3 +543,197 @@ def test_a_loop_through_an_integrator_loads_and_one_through_a_filter_has_no_rest
     # A washout feeds its input through: a loop through it is an algebraic loop.
     path, message = _refusal(tmp_path, _channel(loop.format("washed", "washout_filter")))
     assert "algebraic loop" in message and _where(path, message, "input"), message
+
+
+# -- systems left out, the stall hysteresis, external reactions ------------------------------
+
+C172X_AUTOPILOT = ("Navigation", "Fuel content in volume", "GNCUtilities", "Autopilot", "c172ap")
+SYSTEMS = """  <system name="ap">
+    <property value="0.3">ap/gain</property>
+    <channel name="c">
+      <sensor name="ap/heading"><input>attitude/heading-true-rad</input></sensor>
+      <pure_gain name="ap/elevator-cmd"><input>ap/heading</input><gain>1</gain></pure_gain>
+      <pure_gain name="Unread"><input>ap/heading</input><gain>1</gain></pure_gain>
+    </channel>
+  </system>
+  <flight_control name="fcs">
+    <channel name="pitch">
+      <summer name="pitch sum">
+        <input>fcs/elevator-cmd-norm</input>
+        <input>ap/elevator-cmd</input>
+        <input>ap/gain</input>
+        <output>fcs/elevator-pos-rad</output>
+      </summer>
+    </channel>
+  </flight_control>
+"""
+
+
+def test_excluded_systems_become_inputs(quiet, tmp_path):
+    """A system left out (``exclude_systems``, by ``name=``) is not read (its sensor is not
+    refused); what it defines and the rest reads is an input, default its ``<property
+    value=...>`` or 0, settable like a pilot command; what nothing reads is not an input.
+    An unknown name is one line listing the aircraft's systems. On the shipped c172x (its
+    navigation, fuel-volume, GNC and autopilot systems left out), the autopilot's outputs
+    read by the FCS are inputs at 0: JSBSim's values with its autopilot off (exactly)."""
+    path = write_aircraft(tmp_path, SYSTEMS, "ap")
+    with pytest.raises(ValueError, match=r"line \d+, <sensor>"):
+        ja.jsbsim.load(path)
+    model = ja.jsbsim.load(path, exclude_systems=("ap",))
+    defaults = dict(model.input_defaults)
+    assert defaults["ap/elevator-cmd"] == 0.0 and defaults["ap/gain"] == 0.3
+    assert "fcs/unread" not in defaults and "ap/heading" not in defaults
+    y0 = model.initial_state_from_jsbsim(IC)
+    out = model.outputs(0.0, y0, ja.wind.Calm(), lambda t, y: {"ap/elevator-cmd": 0.2})
+    assert abs(float(out.inputs.fcs["fcs/elevator-pos-rad"]) - 0.5) < 1e-15
+    with pytest.raises(ValueError) as info:
+        ja.jsbsim.load(path, exclude_systems=("autopilot",))
+    message = str(info.value)
+    assert "\n" not in message and "'autopilot', not a system" in message, message
+    assert "its systems are 'ap', 'fcs'" in message, message
+    with pytest.raises(ValueError, match="a tuple of system names"):
+        ja.jsbsim.load(path, exclude_systems="ap")
+    c172x = ja.jsbsim.load("c172x", exclude_systems=C172X_AUTOPILOT, without_propulsion=True)
+    autopilot = {k: v for k, v in c172x.input_defaults if k.startswith("ap/")}
+    assert set(autopilot) == {"ap/elevator_cmd", "ap/aileron_cmd", "ap/roll-cmd-norm-output"}
+    fdm = jsbsim.FGFDMExec(jsbsim.get_default_root_dir())
+    fdm.set_debug_level(0)
+    assert fdm.load_model("c172x")
+    for k, v in {"ic/h-sl-ft": 3000.0, "ic/vt-kts": 100.0}.items():
+        fdm[k] = v
+    assert fdm.run_ic()
+    for _ in range(12):
+        fdm.run()
+    assert {k: fdm[k] for k in autopilot} == autopilot
+
+
+def _c172x_fdm(ic):
+    fdm = jsbsim.FGFDMExec(jsbsim.get_default_root_dir())
+    fdm.set_debug_level(0)
+    assert fdm.load_model("c172x")
+    for k, v in ic.items():
+        fdm[k] = v
+    assert fdm.run_ic()
+    return fdm
+
+
+def test_stall_hysteresis_latches_as_jsbsims(quiet):
+    """``aero/stall-hyst-norm`` of the shipped c172x (``<hysteresis_limits>`` 0.09, 0.36
+    rad) against JSBSim: at rest (a start) it is JSBSim's after ``run_ic``, 1 at α = 0.4,
+    0 at α = 0.2 (from 0 between the limits); along a JSBSim flight from α = 0.4 with the
+    stick forward (α falls through the band, where the latch holds 1, and below 0.09, where
+    it drops), every frame's value is jaxaero's latch target of the previous value and
+    that frame's α, exactly; the state's rate drives it there at the tracking gain."""
+    model = ja.jsbsim.load("c172x", exclude_systems=C172X_AUTOPILOT, without_propulsion=True)
+    (hyst,) = [c for k, c in model.dynamic if k == "aero/stall-hyst-norm"]
+    ic = {"ic/h-sl-ft": 5000.0, "ic/vt-kts": 60.0, "ic/theta-deg": 0.0}
+    for alpha, held in ((0.4, 1.0), (0.2, 0.0)):
+        fdm = _c172x_fdm({**ic, "ic/alpha-rad": alpha})
+        assert fdm["aero/stall-hyst-norm"] == held
+        y0 = model.initial_state_from_jsbsim({**ic, "ic/alpha-rad": alpha})
+        assert float(y0.engine["fcs"]["aero/stall-hyst-norm"][0]) == held
+    fdm = _c172x_fdm({**ic, "ic/alpha-rad": 0.4})
+    fdm["fcs/elevator-cmd-norm"] = 1.0
+    previous, seen = 1.0, set()
+    for _ in range(240):
+        fdm.run()
+        alpha, value = fdm["aero/alpha-rad"], fdm["aero/stall-hyst-norm"]
+        env = Environment({"aero/alpha-rad": jnp.asarray(alpha)}, {})
+        target = float(hyst._latch(jnp.asarray(previous), env))
+        assert target == value, (alpha, previous, value)
+        rate = float(hyst.derivative(jnp.asarray([previous]), env)[0])
+        assert rate == float(hyst.tracking_gain) * (value - previous)
+        seen.add((0.09 <= alpha <= 0.36, value))
+        previous = value
+    assert {(True, 1.0), (False, 0.0)} <= seen  # held in the band, dropped below it
+
+
+EXTERNAL = """  <external_reactions>
+    <force name="body" frame="BODY">
+      <location unit="M"><x>2</x><y>0.5</y><z>-0.3</z></location>
+      <direction><x>1</x><y>0</y><z>1</z></direction>
+    </force>
+    <force name="local">
+      <location unit="IN"><x>-40</x><y>-20</y><z>10</z></location>
+      <direction><x>0.2</x><y>1</y><z>-0.5</z></direction>
+    </force>
+    <force name="local-ned" frame="LOCAL">
+      <location unit="IN"><x>30</x><y>15</y><z>-12</z></location>
+      <direction><x>1</x><y>2</y><z>3</z></direction>
+    </force>
+    <force name="wind" frame="WIND">
+      <location unit="IN"><x>-60</x><y>25</y><z>20</z></location>
+      <direction><x>-1</x><y>0.3</y><z>0.2</z></direction>
+    </force>
+    <moment name="twist" frame="WIND">
+      <direction><x>0.5</x><y>-1</y><z>2</z></direction>
+    </moment>
+  </external_reactions>
+"""
+MAGNITUDES = {
+    "external_reactions/body/magnitude": 300.0,
+    "external_reactions/local/magnitude": -120.0,
+    "external_reactions/local-ned/magnitude": 250.0,
+    "external_reactions/wind/magnitude": 400.0,
+    "external_reactions/twist/magnitude-lbsft": 900.0,
+}
+
+
+def test_external_reactions_equal_jsbsims(quiet, tmp_path):
+    """Forces in the BODY (and the default, no ``frame=``), LOCAL and WIND frames at
+    locations off the c.g. and a WIND-frame moment, of nonzero magnitudes, on the linear
+    glider in a banked, pitched, yawed, sideslipping state: JSBSim's
+    ``forces/fb[xyz]-external-lbs`` and ``moments/[lmn]-external-lbsft`` to 1e-9 relative
+    (the same rotations in float64; measured ~1e-15), and the change they make to the
+    rates of the body rates and of the body velocities (JSBSim's ``accelerations/pdot``,
+    ``udot`` … with the magnitudes on minus off) to 1e-9: they enter the equations of
+    motion. The magnitudes are inputs, default 0 (JSBSim's)."""
+    path = write_aircraft(tmp_path, EXTERNAL, "external")
+    model = ja.jsbsim.load(path)
+    assert {k: v for k, v in model.input_defaults if k.startswith("ext")} == dict.fromkeys(
+        MAGNITUDES, 0.0
+    )
+    ic = {"ic/h-sl-ft": 8000.0, "ic/vt-fps": 180.0, "ic/alpha-deg": 6.0, "ic/beta-deg": 4.0}
+    ic.update({"ic/phi-deg": 25.0, "ic/theta-deg": 12.0, "ic/psi-true-deg": 40.0})
+    ic.update({"ic/p-rad_sec": 0.1, "ic/q-rad_sec": -0.05, "ic/r-rad_sec": 0.08})
+    rates = ("pdot-rad_sec2", "qdot-rad_sec2", "rdot-rad_sec2")
+    accelerations = ("udot-ft_sec2", "vdot-ft_sec2", "wdot-ft_sec2")
+    jsb = {}
+    for on in (False, True):
+        fdm = jsbsim_fdm(tmp_path, "external", 120)
+        for k, v in ic.items():
+            fdm[k] = v
+        for k, v in MAGNITUDES.items():
+            fdm[k] = v if on else 0.0
+        assert fdm.run_ic()
+        names = [f"accelerations/{r}" for r in rates + accelerations]
+        names += [f"forces/fb{a}-external-lbs" for a in "xyz"]
+        names += [f"moments/{a}-external-lbsft" for a in "lmn"]
+        jsb[on] = {k: fdm[k] for k in names}
+    y0 = model.initial_state_from_jsbsim(ic)
+    ours = model.external_properties(y0, MAGNITUDES)
+    for k, v in ours.items():
+        assert abs(float(v) - jsb[True][k]) <= 1e-9 * max(abs(jsb[True][k]), 1.0), (k, v)
+        assert jsb[False][k] == 0.0
+    assert abs(jsb[True]["moments/l-external-lbsft"]) > 100  # the frames are exercised
+
+    def derivative(inputs):
+        return model.vector_field(0.0, y0, ja.wind.Calm(), lambda t, y: inputs)
+
+    on, off = derivative(MAGNITUDES), derivative({})
+    change = np.asarray(on.body_rates - off.body_rates)
+    expected = [jsb[True][f"accelerations/{r}"] - jsb[False][f"accelerations/{r}"] for r in rates]
+    np.testing.assert_allclose(change, expected, rtol=1e-9, atol=1e-12)
+
+    def uvw(v, a, b):  # body velocity (ft/s) from airspeed (m/s), α, β
+        return (
+            jnp.stack([jnp.cos(a) * jnp.cos(b), jnp.sin(b), jnp.sin(a) * jnp.cos(b)]) * v / 0.3048
+        )
+
+    jac = jax.jacfwd(uvw, argnums=(0, 1, 2))(y0.airspeed, y0.alpha, y0.beta)
+    change = sum(j * (getattr(on, n) - getattr(off, n))
+                 for j, n in zip(jac, ("airspeed", "alpha", "beta"), strict=True))  # fmt: skip
+    expected = [
+        jsb[True][f"accelerations/{a}"] - jsb[False][f"accelerations/{a}"] for a in accelerations
+    ]
+    np.testing.assert_allclose(np.asarray(change), expected, rtol=1e-9, atol=1e-9)

@@ -367,6 +367,30 @@ def test_census_of_shipped_aircraft(capsys):
         print(f"refused components in use: {', '.join(unsupported)}")
 
 
+#: Shipped aircraft that load as flight models since the stall hysteresis and
+#: ``<external_reactions>`` (with the reason): 21 of the 60 loaded before (with propulsion
+#: or without), 24 now, and the c172x with its autopilot systems left out.
+NEWLY_LOADED = {"787-8": "external_reactions", "c172p": "stall hysteresis",
+                "c172r": "stall hysteresis"}  # fmt: skip
+
+
+def test_shipped_aircraft_that_load_now(quiet):
+    """The three above load; the c172x with its navigation, fuel-volume, GNC and autopilot
+    systems left out; the f16 with its pushback and hook systems left out gets past its
+    external reactions and stops at the next thing not supplied yet (its FCS reads the
+    calibrated airspeed and the pilot-station load factors), named with its line."""
+    for name in NEWLY_LOADED:
+        ja.jsbsim.load(name)
+    excluded = ("Navigation", "Fuel content in volume", "GNCUtilities", "Autopilot", "c172ap")
+    model = ja.jsbsim.load("c172x", exclude_systems=excluded)
+    assert "aero/stall-hyst-norm" in dict(model.dynamic)
+    model = ja.jsbsim.load("787-8")
+    assert "external_reactions/pushback/magnitude" in model.input_names
+    with pytest.raises(ValueError, match=r"f16.xml', line \d+, <test>: reads the unknown "
+                       "property 'velocities/vc-kts'"):  # fmt: skip
+        ja.jsbsim.load("f16", exclude_systems=("pushback", "hook"))
+
+
 def _line_of(path, pattern):
     for i, line in enumerate(Path(path).read_text().splitlines(), 1):
         if re.search(pattern, line):
@@ -450,6 +474,33 @@ AERO = "  <aerodynamics>\n"
             '  <propulsion><engine file="engine"/></propulsion>\n',
             "engine",
             "without_propulsion=True",
+        ),
+        (
+            '  <external_reactions><force name="f" frame="INERTIAL">\n'
+            "    <location><x>0</x></location><direction><x>1</x></direction></force>\n"
+            "  </external_reactions>\n",
+            "force",
+            "frame='INERTIAL' is not supported yet",
+        ),
+        (
+            '  <external_reactions><force name="f" frame="BODY">\n'
+            "    <location><x>0</x></location><direction><x>1</x></direction>\n"
+            "    <function><value>1</value></function></force>\n  </external_reactions>\n",
+            "function",
+            "<function> in an external <force> is not supported yet",
+        ),
+        (
+            '  <external_reactions><force name="f" frame="BODY">\n'
+            "    <location><x>0</x></location></force>\n  </external_reactions>\n",
+            "force",
+            "needs a <direction>",
+        ),
+        (
+            '  <external_reactions><force name="f" frame="BODY">\n'
+            "    <location><x>0</x></location><direction><x>0</x></direction></force>\n"
+            "  </external_reactions>\n",
+            "direction",
+            "the zero vector",
         ),
     ],
 )

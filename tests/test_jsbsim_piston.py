@@ -2,14 +2,12 @@
 (pip ``jsbsim``), on the c172x's Lycoming IO-320 (``eng_io320``) and fixed-pitch propeller
 (``prop_75in2f``).
 
-The shipped c172x does not load as a flight model for reasons outside propulsion (a
-``<sensor>``, its autopilot systems, the stall hysteresis state ``aero/stall-hyst-norm``,
-tank-content properties), so the tests fly a copy of it in a JSBSim root of their own
-(``C172X_VARIANT``): the navigation, fuel-volume, GNC and autopilot systems removed (they
-feed nothing but the autopilot, whose outputs are declared 0 here, their value with the
-autopilot off), and the stall hysteresis pinned at 0, JSBSim's value below its hysteresis
-α (0.36 rad; these flights stay under 0.1). Aerodynamics, FCS, mass balance, engine and
-propeller are the shipped files, read by JSBSim and by jaxaero alike.
+The shipped c172x flies with its navigation, fuel-volume, GNC and autopilot systems left
+out (``load(..., exclude_systems=C172X_AUTOPILOT)``: they feed nothing but the autopilot,
+whose outputs the FCS reads become inputs at 0, their value with JSBSim's autopilot off,
+which is its default); its stall hysteresis is modelled (``aero/stall-hyst-norm``, 0 in
+these flights, α below 0.36 rad). Aerodynamics, FCS, mass balance, engine and propeller
+are the shipped files, read by JSBSim and by jaxaero alike.
 
 - Static: along a JSBSim flight with sideslip, body rates and a throttle step, the engine
   and propeller fed JSBSim's own state (propeller RPM, manifold pressure) and inputs give
@@ -17,14 +15,14 @@ propeller are the shipped files, read by JSBSim and by jaxaero alike.
   propulsive force and moment (P-factor, torque reaction and gyroscopic terms) to 1e-9
   relative (measured ≤ 5e-16), and JSBSim's per-frame change of RPM and manifold pressure
   is one Euler step of jaxaero's rates to 1e-9.
-- Trim: ``ja.trim`` against JSBSim's own trim at 3 000 ft, 100 kt.
+- Trim: jaxaero's longitudinal trim (JSBSim's ``do_simple_trim`` mode) by Newton steps
+  from JSBSim's own trim at 3 000 ft, 100 kt, against it.
 - Dynamic: a throttle step from JSBSim's trim, 3 s, against JSBSim at 120 and 1 200 Hz.
 - Bad input: a missing propeller file, a supercharger, a variable-pitch propeller: one line
   naming file, element and line.
 """
 
 import dataclasses
-import re
 from pathlib import Path
 
 import jax
@@ -44,49 +42,19 @@ H_FT, V_KT = 3000.0, 100.0
 SHIPPED = Path(jsbsim.get_default_root_dir())
 LINEAR = Path(__file__).resolve().parent / "jsbsim_linear" / "aircraft" / "linear" / "linear.xml"
 P = "propulsion/engine/"
-_AUTOPILOT = ("ap/elevator_cmd", "ap/aileron_cmd", "ap/roll-cmd-norm-output")
-
-
-def _c172x_variant(text: str) -> str:
-    """The shipped c172x without its navigation, fuel-volume, GNC and autopilot systems,
-    its stall hysteresis pinned at 0 (module docstring)."""
-    for pattern in (
-        r'<system name="Navigation">.*?</system>\s*',
-        r'<system name="Fuel content in volume">.*?</system>\s*',
-        r'<system file="GNCUtilities"/>\s*',
-        r'<system file="Autopilot">.*?</system>\s*',
-        r'<autopilot file="c172ap"/>\s*',
-    ):
-        text, n = re.subn(pattern, "", text, flags=re.S)
-        assert n == 1, pattern
-    text, n = re.subn(
-        r"<hysteresis_limits.*?</hysteresis_limits>",
-        '<property value="0">tests/stall-hyst-norm</property>',
-        text,
-        flags=re.S,
-    )
-    assert n == 1
-    text = text.replace("aero/stall-hyst-norm", "tests/stall-hyst-norm")
-    declared = "".join(f'<property value="0">{p}</property>' for p in _AUTOPILOT)
-    return text.replace('<flight_control name="c172">', '<flight_control name="c172">' + declared)
+#: The c172x's systems that feed only its autopilot (left out: module docstring).
+C172X_AUTOPILOT = ("Navigation", "Fuel content in volume", "GNCUtilities", "Autopilot", "c172ap")
 
 
 @pytest.fixture(scope="module")
-def root(tmp_path_factory):
-    """A JSBSim root with the c172x variant; engines and systems the shipped ones."""
-    root = tmp_path_factory.mktemp("c172x_root")
-    folder = root / "aircraft" / "c172x"
-    folder.mkdir(parents=True)
-    text = (SHIPPED / "aircraft" / "c172x" / "c172x.xml").read_text()
-    (folder / "c172x.xml").write_text(_c172x_variant(text))
-    for shared in ("engine", "systems"):
-        (root / shared).symlink_to(SHIPPED / shared, target_is_directory=True)
-    return root
+def root():
+    """JSBSim's root: the shipped c172x, engines and systems."""
+    return SHIPPED
 
 
 @pytest.fixture(scope="module")
-def model(root):
-    return ja.jsbsim.load("c172x", root=root, earth=ja.WGS84())
+def model():
+    return ja.jsbsim.load("c172x", earth=ja.WGS84(), exclude_systems=C172X_AUTOPILOT)
 
 
 def _fdm(root, rate=120):
@@ -130,7 +98,7 @@ def test_the_piston_loads_with_its_inputs_states_and_properties(model):
     np.testing.assert_allclose(np.asarray(rates["propulsion/engine"]), 0.0, atol=1e-6)
 
 
-#: Static comparisons: the c172x variant (IO-320, fixed pitch, P-factor, mixture control),
+#: Static comparisons: the c172x (IO-320, fixed pitch, P-factor, mixture control),
 #: the shipped paraglider (Polini Thor 80: gear ratio, ct/cp factors, its own
 #: man-press-lag and static friction, JSBSim's default bsfc) and Wright Flyer (gear ratio,
 #: anticlockwise sense): altitude (ft), true airspeed (kt), frames (JSBSim's own paraglider
@@ -200,31 +168,55 @@ def test_engine_and_propeller_equal_jsbsim_statically(quiet, root, model, name):
 
 
 @pytest.fixture(scope="module")
-def trimmed(quiet, root, model):
-    """jaxaero's trim and JSBSim's (``do_simple_trim``) at 3 000 ft, 100 kt, level."""
-    trim = ja.trim(model, airspeed=V_KT * KT * FT, altitude=H_FT * FT)
+def jsbsim_trim(quiet, root):
+    """JSBSim's trim (``do_simple_trim``, longitudinal) at 3 000 ft, 100 kt, level."""
     fdm = _fdm(root)
     _start(fdm, {"ic/h-sl-ft": H_FT, "ic/vt-kts": V_KT, "ic/gamma-deg": 0.0}, {})
     fdm["simulation/do_simple_trim"] = 0
-    return trim, fdm
+    return fdm
 
 
-@pytest.mark.slow  # the c172x's trim and flight compile: over 10 s (README)
-def test_trim_equals_jsbsim_trim(trimmed):
-    """The throttle and α within 5e-4 relative and the pitch command (JSBSim trims
-    ``fcs/pitch-trim-cmd-norm``, which the c172x's FCS adds to the elevator command) within
-    5e-3, as for the 737 (tests/test_jsbsim_propulsion.py: JSBSim stops at
-    ``|u̇|, |ẇ| < 1e-3 ft/s²``, and its gravity differs from WGS-84's normal gravity by about
-    1e-4); the engine at rest in the trim's state has JSBSim's steady RPM and manifold
-    pressure (``FGPropulsion::GetSteadyState``) within 5e-4 relative."""
-    trim, fdm = trimmed
-    assert bool(trim.success)
-    ours = {k: float(v) for k, v in trim.inputs.items()}
-    assert abs(ours["fcs/throttle-cmd-norm"] / fdm["fcs/throttle-cmd-norm"] - 1) < 5e-4
-    assert abs(float(trim.alpha) / fdm["aero/alpha-rad"] - 1) < 5e-4
+@pytest.mark.slow  # the c172x's residual compiles: over 10 s (README)
+def test_trim_equals_jsbsim_trim(jsbsim_trim, model):
+    """jaxaero's longitudinal trim (JSBSim's ``do_simple_trim`` mode 0: α, pitch command and
+    throttle for ``V̇ = α̇ = q̇ = 0``, wings level, β = 0), by Newton steps from JSBSim's
+    trim with jaxaero's own residual (``trim_residual``: the FCS and engine at rest) and
+    a forward-difference Jacobian, converges (residuals below 1e-9) to JSBSim's: the throttle and α
+    within 5e-4 relative and the pitch command (JSBSim trims ``fcs/pitch-trim-cmd-norm``,
+    which the c172x's FCS adds to the elevator command) within 5e-3, as for the 737
+    (tests/test_jsbsim_propulsion.py: JSBSim stops at ``|u̇|, |ẇ| < 1e-3 ft/s²``, and its
+    gravity differs from WGS-84's normal gravity by about 1e-4); the engine at rest in the
+    trim's state has JSBSim's steady RPM and manifold pressure (``FGPropulsion::
+    GetSteadyState``) within 5e-4 relative. (``ja.trim``'s Levenberg–Marquardt solve itself
+    is checked on the 737 and the glider; compiling it for the c172x takes 80 s.)"""
+    fdm = jsbsim_trim
+    airspeed, altitude = V_KT * KT * FT, H_FT * FT
+
+    def state_inputs(x):
+        alpha, pitch, throttle = x[0], x[1], x[2]
+        y = model.initial_state(altitude=altitude, airspeed=airspeed, alpha=alpha)
+        return y, {"fcs/elevator-cmd-norm": pitch, "fcs/throttle-cmd-norm": throttle}
+
+    def residual(x):
+        y, inputs = state_inputs(x)
+        r = model.trim_residual(0.0, y, inputs, ja.wind.Calm(), 0.0)
+        return jnp.stack([r[0], r[1], r[4]])  # V̇, α̇, q̇
+
     pitch = fdm["fcs/elevator-cmd-norm"] + fdm["fcs/pitch-trim-cmd-norm"]
-    assert abs(ours["fcs/elevator-cmd-norm"] / pitch - 1) < 5e-3
-    rpm, manifold = np.asarray(trim.state.engine["engines"]["propulsion/engine"])
+    x = np.array([fdm["aero/alpha-rad"], pitch, fdm["fcs/throttle-cmd-norm"]])
+    f = jax.jit(residual)  # compiles in ~7 s (its jacfwd in ~30 s): forward differences
+    for _ in range(4):
+        r = np.asarray(f(x))
+        jac = np.stack([(np.asarray(f(x + 1e-7 * e)) - r) / 1e-7 for e in np.eye(3)], axis=1)
+        x = x - np.linalg.solve(jac, r)
+    assert float(np.max(np.abs(np.asarray(f(x))))) < 1e-9
+    alpha, pitch_ours, throttle = (float(v) for v in x)
+    assert abs(throttle / fdm["fcs/throttle-cmd-norm"] - 1) < 5e-4
+    assert abs(alpha / fdm["aero/alpha-rad"] - 1) < 5e-4
+    assert abs(pitch_ours / pitch - 1) < 5e-3
+    y, inputs = state_inputs(jnp.asarray(x))
+    y = model.trim_state(0.0, y, inputs, ja.wind.Calm())
+    rpm, manifold = np.asarray(y.engine["engines"]["propulsion/engine"])
     assert abs(rpm / fdm[P + "propeller-rpm"] - 1) < 5e-4
     assert abs(manifold / fdm[P + "map-pa"] - 1) < 5e-4
 
@@ -238,8 +230,8 @@ _STATE = (
 )  # fmt: skip
 
 
-@pytest.mark.slow  # the c172x's trim and flight compile: over 10 s (README)
-def test_throttle_step_equals_jsbsim(trimmed, root, model):
+@pytest.mark.slow  # the c172x's flight compiles: over 10 s (README)
+def test_throttle_step_equals_jsbsim(jsbsim_trim, root, model):
     """From JSBSim's trim, the throttle steps to 1 and both fly 3 s: propeller RPM, thrust,
     airspeed and α agree with JSBSim's 1 200 Hz run within half of JSBSim's own
     120-vs-1 200 Hz difference (plus 1e-6 of the signal's scale), per signal. JSBSim's
@@ -247,7 +239,7 @@ def test_throttle_step_equals_jsbsim(trimmed, root, model):
     1 200 Hz run is about a ninth of that difference from the dt → 0 limit, and half of it
     leaves room for jaxaero's continuous-time FCS (actuator hysteresis and rate limits
     followed with a tracking gain, see ``load``)."""
-    _, trim_fdm = trimmed
+    trim_fdm = jsbsim_trim
     commands = {k: trim_fdm[k] for k in ("fcs/elevator-cmd-norm", "fcs/pitch-trim-cmd-norm",
                                          "fcs/aileron-cmd-norm", "fcs/rudder-cmd-norm",
                                          "fcs/throttle-cmd-norm")}  # fmt: skip

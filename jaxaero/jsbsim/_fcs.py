@@ -38,6 +38,10 @@ frame), ``u`` the input, ``y`` the output before ``<clipto>``:
   and limited to the positions is the target, which the output approaches at the rate of
   the segment it is in (a time of 0: at once).
 
+- ``stall_hysteresis`` (not an FCS element: ``<hysteresis_limits>`` of the aerodynamics,
+  `stall_hysteresis`): ``aero/stall-hyst-norm``, JSBSim's latch on α followed at the
+  tracking gain, ``x' = k (target - x)``.
+
 **Rate limits in continuous time.** A rate limit (actuator, kinematic) and a hysteresis are
 discontinuous per frame in JSBSim; here the state follows its target ``v`` as
 ``x' = clip(k (v - x), -rate_down, rate_up)`` with the finite *tracking gain* ``k``
@@ -65,6 +69,7 @@ from .._custom_types import Array
 from ._functions import (
     AbstractExpr,
     Environment,
+    Property,
     Table,
     Value,
     normalise,
@@ -417,7 +422,8 @@ class DynamicComponent(eqx.Module):
     ``kind``: ``lag_filter``, ``washout_filter``, ``lead_lag_filter``,
     ``second_order_filter`` (``coefficients`` C1 …), ``pid`` (``coefficients`` kp, ki, kd;
     an ``<integrator>`` is a pid with kp = kd = 0, as in JSBSim), ``actuator``,
-    ``kinematic``. ``size``: the length of its state vector (0: an actuator with no lag,
+    ``kinematic``, ``stall_hysteresis`` (``coefficients``: the α limits, rad). ``size``:
+    the length of its state vector (0: an actuator with no lag,
     rate limit or hysteresis, a static function). Its value in an `Environment` is
     ``output(x, env)`` with ``x`` the environment's ``STATE_KEY + name``; where the
     environment holds no state for it, the component is at rest for its present input
@@ -508,6 +514,13 @@ class DynamicComponent(eqx.Module):
         down = jnp.clip(jnp.searchsorted(d, x, side="left"), 1, n - 1) - 1
         return rates[up], rates[down]
 
+    def _latch(self, x, env):
+        """The stall hysteresis's target: 1 above the upper α limit, 0 below the lower
+        one, ``x`` between (``FGAerodynamics::Run``)."""
+        alpha = self.input(env)
+        lo, hi = self._c(env)
+        return jnp.where(alpha > hi, 1.0, jnp.where(alpha < lo, 0.0, x))
+
     def _track(self, target, x, down, up):
         return jnp.clip(self.tracking_gain * (target - x), -down, up)
 
@@ -541,6 +554,8 @@ class DynamicComponent(eqx.Module):
                 y = kp * (u + x[0] + derivative)
             else:
                 y = kp * u + x[0] + derivative
+        elif kind == "stall_hysteresis":
+            y = x[0]
         elif kind == "actuator":
             lag, rate, hyst = self._actuator_slots()
             v = x[rate] if rate is not None else (x[lag] if lag is not None else self.input(env))
@@ -572,6 +587,8 @@ class DynamicComponent(eqx.Module):
             if self.differenced:
                 return jnp.stack([rate, self.tracking_gain * (self.input(env) - x[1])])
             return jnp.stack([rate])
+        if kind == "stall_hysteresis":
+            return jnp.stack([self.tracking_gain * (self._latch(x[0], env) - x[0])])
         if kind == "actuator":
             lag, rate, hyst = self._actuator_slots()
             out = []
@@ -610,6 +627,8 @@ class DynamicComponent(eqx.Module):
                 integral = jnp.zeros(()) if x is None else x[0]
                 return jnp.stack([integral, self.input(env)])
             return keep
+        if kind == "stall_hysteresis":  # from 0, JSBSim's start: 1 only above the upper limit
+            return jnp.stack([self._latch(jnp.zeros(()), env)])
         if kind == "actuator":
             lag, rate, hyst = self._actuator_slots()
             v = self.input(env)
@@ -662,6 +681,19 @@ class DynamicComponent(eqx.Module):
                      self.rate_down):  # fmt: skip
             if part is not None:
                 yield from part.reads()
+
+
+def stall_hysteresis(lower: float, upper: float, where: str) -> DynamicComponent:
+    """``aero/stall-hyst-norm`` of ``<hysteresis_limits>`` (α limits in rad): JSBSim's latch
+    (``FGAerodynamics::Run``: 1 once α exceeds ``upper``, 0 once it drops below ``lower``,
+    unchanged between; 0 at the start) as a state ``x`` following its target at the
+    tracking gain ``k``, ``x' = k (target - x)``, as an actuator's hysteresis does (see the
+    module docstring). At rest it is the latch's value from 0: 1 above ``upper``, else 0."""
+    limits = (Value(jnp.asarray(float(lower))), Value(jnp.asarray(float(upper))))
+    alpha = Property("aero/alpha-rad", 1.0, where)
+    return DynamicComponent(
+        "stall_hysteresis", "aero/stall-hyst-norm", (), where, 1, alpha, coefficients=limits
+    )
 
 
 def _number_of(node: Node, tag: str):

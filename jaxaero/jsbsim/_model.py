@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 from pathlib import Path
 from typing import ClassVar
 
@@ -58,8 +59,17 @@ from ._aerodynamics import (
     mass_properties,
     metrics_properties,
 )
-from ._fcs import TRACKING_GAIN, DynamicComponent
-from ._functions import Environment, Property, check_graph, normalise, read_path
+from ._external import ExternalReactions, parse_external_reactions
+from ._fcs import TRACKING_GAIN, DynamicComponent, stall_hysteresis
+from ._functions import (
+    Environment,
+    Function,
+    Property,
+    Value,
+    check_graph,
+    normalise,
+    read_path,
+)
 from ._initial import initial_keywords
 from ._parse import Parsed, aircraft_file, parse
 from ._piston import Piston, PistonValue
@@ -146,8 +156,11 @@ _RATE_WHY = (
 #: Properties JSBSim has that this slice does not supply, and why (refused by name).
 _NOT_SUPPLIED = {
     **{k: _RATE_WHY.format("α" if w == "alpha" else "β") for k, (w, _) in RATE_PROPERTIES.items()},
-    "aero/stall-hyst-norm": "the stall hysteresis state",
 }
+
+
+#: Weight-on-wheels properties (``FGLGear``): 0 in flight.
+_WOW = re.compile(r"gear/unit(\[\d+\])?/WOW|gear/wow")
 
 
 class Alias(eqx.Module):
@@ -295,6 +308,20 @@ class JSBSimModel(AbstractModel):
     loop of properties runs through filters (``rest_loop`` names it), there is no
     one-pass rest: the states start at 0 and `fcs_at_rest` and trim are refused.
 
+    **Stall hysteresis.** ``aero/stall-hyst-norm`` (JSBSim's ``FGAerodynamics`` latch: 1
+    once α exceeds ``<hysteresis_limits>``' ``max``, 0 once it drops below ``min``,
+    unchanged between) is an FCS state, ``state.engine["fcs"]["aero/stall-hyst-norm"]``,
+    following the latch's target at the tracking gain (``x' = k (target - x)``, as an
+    actuator's hysteresis), so that the tables that read it interpolate a continuous value.
+    At rest (``initial_state``, `fcs_at_rest`, trim) it is the latch's value from 0,
+    JSBSim's start: 1 above ``max``, else 0. Where the file has no limits, or one of them is
+    0 (JSBSim then never sets it), it is 0.
+
+    **External reactions.** The ``<external_reactions>`` forces and moments
+    (``jaxaero.jsbsim._external``, ``external``) add to the aerodynamic and propulsive
+    ones at the magnitudes of their inputs; `external_properties` evaluates them at a
+    state.
+
     **Propulsion.** Each ``<engine>`` with a ``turbine_engine`` and a ``direct`` thruster
     (`Turbine`, equations in ``jaxaero.jsbsim._propulsion``) is running from the start (as
     JSBSim after ``propulsion/set-running = -1``; no start, cut-off, stall or starvation)
@@ -345,6 +372,7 @@ class JSBSimModel(AbstractModel):
     alphadot: str = eqx.field(static=True)
     rest_loop: str = eqx.field(static=True, default="")
     forces_read_rates: tuple = eqx.field(static=True, default=(False, False))
+    external: ExternalReactions | None = None
     norm_gain: float = 1.0
     max_sideslip: float = 1.3962634015954636  # 80°
     min_airspeed: float = 1.0
@@ -525,6 +553,8 @@ class JSBSimModel(AbstractModel):
         def forces(env):
             force_rp, force_cg = aero.evaluate_forces(env)
             thrust = sum((e.force_moment(env)[0] for e in engines), jnp.zeros(3))
+            if self.external is not None:
+                thrust = thrust + self.external.force_moment(env, dcm_b_o, dcm_b_a)[0]
             return force_rp, (force_rp + force_cg + thrust) * LBF
 
         zero = jnp.zeros_like(state.alpha)
@@ -557,6 +587,8 @@ class JSBSimModel(AbstractModel):
                 env.values.update(values)
         moment = aero.evaluate_moments(env, force_rp)
         moment = moment + sum((e.force_moment(env)[1] for e in engines), jnp.zeros(3))
+        if self.external is not None:
+            moment = moment + self.external.force_moment(env, dcm_b_o, dcm_b_a)[1]
         moment_b = moment * (LBF * FT)
         fcs = {k: env.get(k) for k in aero.fcs}
         extra = {}
@@ -647,6 +679,24 @@ class JSBSimModel(AbstractModel):
         moment = sum((e.force_moment(env)[1] for e in self.engines), jnp.zeros(3))
         out.update({f"forces/fb{a}-prop-lbs": force[i] for i, a in enumerate("xyz")})
         out.update({f"moments/{a}-prop-lbsft": moment[i] for i, a in enumerate("lmn")})
+        return out
+
+    def external_properties(self, state: SixDofState, inputs=None) -> dict:
+        """The ``<external_reactions>`` at ``state`` (calm air: the wind axes of its α, β)
+        and ``inputs`` (a dict with the magnitudes ``external_reactions/<name>/magnitude``
+        …, missing ones 0), as JSBSim names them: ``forces/fb[xyz]-external-lbs`` (body
+        axes, lbf) and ``moments/[lmn]-external-lbsft`` (about the c.g., lbf ft); all 0 for
+        an aircraft without them."""
+        zero = jnp.zeros(3)
+        force, moment = zero, zero
+        if self.external is not None:
+            env = Environment(self._commands({} if inputs is None else inputs), {})
+            dcm_o_abar = dcm_from_quat_normalized(state.q_o_abar)
+            dcm_b_a = dcm_b_abar(state.alpha, state.beta)
+            dcm_b_o = matmul3_nt(dcm_b_a, dcm_o_abar)
+            force, moment = self.external.force_moment(env, dcm_b_o, dcm_b_a)
+        out = {f"forces/fb{a}-external-lbs": force[i] for i, a in enumerate("xyz")}
+        out.update({f"moments/{a}-external-lbsft": moment[i] for i, a in enumerate("lmn")})
         return out
 
     def _engines_at_rest(self, state, controls, wind, t) -> SixDofState:
@@ -825,6 +875,7 @@ def load(
     alphadot: str = "model",
     without_propulsion: bool = False,
     tracking_gain: float = TRACKING_GAIN,
+    exclude_systems: tuple = (),
 ) -> JSBSimModel:
     """A JSBSim aircraft as a jaxaero flight model (`JSBSimModel`), in flight only.
 
@@ -851,19 +902,40 @@ def load(
       Within ``rate/k`` of the target the motion is an exponential approach of time
       constant ``1/k`` instead of JSBSim's one-frame stop; a larger ``k`` is closer to
       JSBSim and bounds an explicit solver's step to about ``3/k``. The turbines' spools
-      follow their targets with the same gain (JSBSim's ``Seek``).
+      follow their targets with the same gain (JSBSim's ``Seek``), and so does the stall
+      hysteresis. (Against JSBSim's own flights through stick inputs, the c172x's actuators,
+      with hysteresis and rate limits, need ``k = 10⁴`` for the airspeed to stay within
+      JSBSim's 120-vs-1 200 Hz difference: ``tests/test_jsbsim_flights.py``.)
+    - ``exclude_systems``: a tuple of ``<system>``, ``<autopilot>`` or ``<flight_control>``
+      sections left out, each named by its ``name=`` or, for ``<system file="X"/>``, its
+      ``file=`` (an unknown name is refused with the list of the aircraft's sections).
+      Nothing in them is read (a sensor there is not refused); every property they would
+      define (a component's name and ``<output>``s, a ``<function>``, a ``<property>``) that
+      the rest of the aircraft reads becomes an input of the model, default its
+      ``<property value=...>`` or 0, settable through ``controls`` like the pilot commands:
+      an autopilot left out is an autopilot that is off (its outputs 0). E.g. the c172x
+      flies with ``exclude_systems=("Navigation", "Fuel content in volume",
+      "GNCUtilities", "Autopilot", "c172ap")``, its autopilot's ``ap/elevator_cmd``,
+      ``ap/aileron_cmd`` and ``ap/roll-cmd-norm-output`` inputs at 0 (JSBSim's values with
+      its autopilot off, its default).
 
     Read: metrics, mass balance (empty weight, c.g., inertia with products, point masses,
     tanks at their contents), aerodynamics (every axis, the function operators of
     ``SUPPORTED_OPERATORS``; ``aero/cl-squared`` from the current lift, refused as an
-    algebraic loop where the lift axes read it, see `JSBSimModel`) and the FCS components
+    algebraic loop where the lift axes read it, see `JSBSimModel`; ``aero/stall-hyst-norm``
+    of ``<hysteresis_limits>``, a state, see `JSBSimModel`) and the FCS components
     of ``SUPPORTED_COMPONENTS``: static ones, and in continuous time with their states in
     the model's state, ``lag_filter``, ``lead_lag_filter``, ``washout_filter``,
     ``second_order_filter``, ``integrator`` (with ``<trigger>``), ``pid`` (``kd`` on
     ``<pvdot>`` or on a filtered derivative of the input), ``actuator`` (lag, rate
     limits, deadband, hysteresis, bias, clip) and ``kinematic`` (see `JSBSimModel`).
     Systems named by ``file=`` are read from the aircraft's ``Systems`` folder or
-    ``<root>/systems``. Propulsion: ``turbine_engine``s (``FGTurbine``'s running phase:
+    ``<root>/systems``, with the ``<property>``s of the aircraft file's element as
+    overrides (``FGModel::Upload``). ``<external_reactions>``: ``<force>``s and
+    ``<moment>``s in the ``BODY``, ``LOCAL`` and ``WIND`` frames whose magnitudes are the
+    properties ``external_reactions/<name>/magnitude`` (lbf) and ``.../magnitude-lbsft``
+    (lbf ft), inputs of the model at 0 (``jaxaero.jsbsim._external``; the f16's pushback
+    and hook, 0 in flight). Propulsion: ``turbine_engine``s (``FGTurbine``'s running phase:
     spool dynamics, idle/military/augmented thrust from the engine file's ``IdleThrust``,
     ``MilThrust``, ``AugThrust`` functions, ``bleed``, ``augmented`` with ``augmethod``
     0, 1, 2, the ``N1SpoolUp`` … functions or JSBSim's default spool rates from
@@ -879,16 +951,20 @@ def load(
     manifold pressure as states. Turboprop, rocket and electric engines, variable-pitch
     propellers, propellers on turbines, nozzles and rotors are refused
     (``load(..., without_propulsion=True)`` flies such an
-    aircraft without thrust). Ground reactions are not read: in flight only. Everything
-    else (sensors, ``<delay>``, ...) is refused with a one-line ``ValueError`` naming the
-    file, the element and its line.
+    aircraft without thrust). Ground reactions are not read: in flight only (a gear's
+    ``gear/unit[i]/WOW``, ``gear/wow`` are 0). Everything else (sensors outside the
+    excluded systems, ``<delay>``, ``<buoyant_forces>``, an external force of
+    ``frame="INERTIAL"`` or with a ``<function>`` magnitude, ...) is refused with a one-line
+    ``ValueError`` naming the file, the element and its line.
     """
     if alphadot not in ("model", "zero", "refuse"):
         raise ValueError(f"load: alphadot must be 'model', 'zero' or 'refuse'; got {alphadot!r}.")
     path = aircraft_file(name_or_path, root)
-    p = parse(path, root)
+    p = parse(path, root, exclude_systems=exclude_systems)
     weight, cg, inertia = mass_properties(p)
     aero = build_aerodynamics(p, cg)
+    _stall_hysteresis(p, aero)
+    external = None if p.external is None else parse_external_reactions(p.external, cg)
     if not tracking_gain > 0:
         raise ValueError(f"load: tracking_gain must be positive (1/s); got {tracking_gain}.")
     gain = jnp.asarray(float(tracking_gain))
@@ -905,8 +981,17 @@ def load(
     fcs.update(engine_definitions)
     definitions = {**aero.functions, **fcs}
     reads = external_reads(definitions)
+    # In flight only: no gear touches the ground (weight on wheels 0, as JSBSim's in flight).
+    wow = {k: Function(k, Value(jnp.asarray(0.0)), f"{p.file!r} (in flight)") for k in reads
+           if _WOW.fullmatch(k)}  # fmt: skip
+    fcs.update(wow)
+    definitions.update(wow)
     inputs, aliases = _inputs_and_aliases(p, definitions, reads)
     _engine_inputs(engines, definitions, reads, inputs, aliases)
+    if external is not None:
+        inputs.update(external.inputs())
+    # What the excluded systems would define and the rest reads: inputs (an autopilot off).
+    inputs.update({k: v for k, v in p.excluded.items() if k in reads and k not in inputs})
     fcs.update(aliases)
     definitions.update(aliases)
     available = set(STATE_PROPERTIES) | set(inputs) | set(metrics_properties(p))
@@ -989,7 +1074,23 @@ def load(
         alphadot=alphadot,
         rest_loop=rest_loop,
         forces_read_rates=forces_read_rates,
+        external=external,
     )
+
+
+def _stall_hysteresis(p: Parsed, aero) -> None:
+    """``aero/stall-hyst-norm`` where the file reads it: the latch of
+    ``<hysteresis_limits>`` (a state, `stall_hysteresis`), or 0 where it has none or a
+    limit is 0 (JSBSim then never sets it)."""
+    name = "aero/stall-hyst-norm"
+    reads = external_reads({**aero.functions, **_fcs_definitions(p)})
+    if name not in reads:
+        return
+    if p.hysteresis is not None and p.hysteresis[0] != 0.0 and p.hysteresis[1] != 0.0:
+        p.components.append(stall_hysteresis(*p.hysteresis))
+    else:
+        where = p.hysteresis[2] if p.hysteresis is not None else f"{p.file!r}, <aerodynamics>"
+        p.fcs_functions[name] = Function(name, Value(jnp.asarray(0.0)), where)
 
 
 def _lift_loop(lift: dict, definitions: dict, reads) -> ValueError:

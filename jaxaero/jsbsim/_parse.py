@@ -13,8 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ._fcs import Component, parse_component
-from ._functions import Function, parse_function, parse_property
+from ._fcs import Component, component_property, parse_component
+from ._functions import Function, normalise, parse_function, parse_property
 from ._xml import Node, convert, fail, number, read_xml, triplet, value_in
 
 #: Aerodynamic axes by name: (group, index, frame).
@@ -29,8 +29,9 @@ _FORCE_AXES = {
     "NORMAL": ("axial", 2),
 }
 _MOMENT_AXES = {"ROLL": 0, "PITCH": 1, "YAW": 2}
-# alphalimits and hysteresis_limits only define properties (aero/alpha-max-rad,
-# aero/stall-hyst-norm, ...) that a file may read; those are refused by name where read.
+# alphalimits only defines properties (aero/alpha-max-rad, ...) that a file may read; those
+# are refused by name where read. hysteresis_limits sets aero/stall-hyst-norm (a state:
+# `stall_hysteresis`).
 _AERO_ELEMENTS = (
     "axis",
     "function",
@@ -82,6 +83,9 @@ class Parsed:
     declared: dict  # <property value=...> of FCS/systems: name -> value
     has_fcs: bool = False
     root: Path | None = None  # JSBSim's root folder (for engine files), if known
+    excluded: dict = dataclasses.field(default_factory=dict)  # property -> default
+    external: Node | None = None  # the <external_reactions> element, if it has children
+    hysteresis: tuple | None = None  # <hysteresis_limits>: (min rad, max rad, where)
 
 
 def aircraft_file(name_or_path, root) -> Path:
@@ -203,10 +207,13 @@ def _aerodynamics(node: Node | None, file: str):
     groups = set()
     rp_shift = None
     declared = {}
+    hysteresis = None
     for child in node.children:
         if child.tag not in _AERO_ELEMENTS:
             raise fail(child, f"<{child.tag}> in <aerodynamics> is not supported yet.")
-        if child.tag == "function":
+        if child.tag == "hysteresis_limits":
+            hysteresis = _hysteresis_limits(child)
+        elif child.tag == "function":
             f = parse_function(child)
             functions[f.name] = f
         elif child.tag == "property":
@@ -257,7 +264,21 @@ def _aerodynamics(node: Node | None, file: str):
         functions,
         rp_shift,
         declared,
+        hysteresis,
     )
+
+
+def _hysteresis_limits(node: Node):
+    """``(min, max, where)`` of ``<hysteresis_limits>`` in rad (``unit=`` of the element,
+    default RAD, as ``FGAerodynamics::Load``)."""
+    unit = node.attrib.get("unit", "RAD") or "RAD"
+    out = []
+    for tag in ("min", "max"):
+        child = node.find(tag)
+        if child is None:
+            raise fail(node, f"<hysteresis_limits> needs <{tag}>.")
+        out.append(convert(number(child), dataclasses.replace(child, attrib={"unit": unit}), "RAD"))
+    return out[0], out[1], node.where
 
 
 def _system_file(node: Node, folder: Path, root: Path | None) -> Path:
@@ -276,21 +297,37 @@ def _system_file(node: Node, folder: Path, root: Path | None) -> Path:
     )
 
 
+def _section_children(section: Node, folder: Path, root: Path | None) -> tuple:
+    """``(element, children)`` of a ``<flight_control>``/``<system>``/``<autopilot>``:
+    with ``file=``, the file's children and then the ``<property>``s of the element itself
+    (JSBSim's overrides, ``FGModel::Upload``)."""
+    if "file" not in section.attrib:
+        return section, section.children
+    document = read_xml(_system_file(section, folder, root), "JSBSim system file")
+    local = []
+    for child in section.children:
+        if child.tag == "property":
+            local.append(child)
+        elif child.tag not in ("documentation", "description"):
+            raise fail(child, f"<{child.tag}> in a <{section.tag} file=...> is not supported yet.")
+    return document, [*document.children, *local]
+
+
 def _fcs(sections: list[Node], folder: Path, root: Path | None):
     components: list[Component] = []
     functions: dict[str, Function] = {}
     declared: dict[str, float] = {}
     for section in sections:
-        if "file" in section.attrib:
-            section = read_xml(_system_file(section, folder, root), "JSBSim system file")
-        for child in section.children:
+        section, children = _section_children(section, folder, root)
+        for child in children:
             if child.tag == "channel":
                 for c in child.children:
                     if c.tag not in ("documentation", "description"):
                         components.append(parse_component(c))
-            elif child.tag == "property":
+            elif child.tag == "property":  # without value=: declared, 0 unless set already
                 prop = parse_property(child)
-                declared[prop.name] = float(child.attrib.get("value", 0.0))
+                if "value" in child.attrib or prop.name not in declared:
+                    declared[prop.name] = float(child.attrib.get("value", 0.0))
             elif child.tag == "function":
                 f = parse_function(child)
                 functions[f.name] = f
@@ -299,10 +336,64 @@ def _fcs(sections: list[Node], folder: Path, root: Path | None):
     return components, functions, declared
 
 
-def parse(path: Path, root, *, aerodynamics_only: bool = False) -> Parsed:
+def system_names(section: Node) -> tuple:
+    """The names ``load(..., exclude_systems=...)`` knows a section by: its ``name=`` and
+    its ``file=``."""
+    return tuple(section.attrib[k] for k in ("name", "file") if section.attrib.get(k))
+
+
+def _excluded_properties(sections: list[Node], folder: Path, root: Path | None) -> dict:
+    """What the excluded ``sections`` would define (component names and ``<output>``s,
+    ``<function name=...>``, ``<property>``): property -> its default (a ``<property>``'s
+    ``value=``, else 0). Their components are not parsed (a sensor in them is fine)."""
+    out: dict[str, float] = {}
+    for section in sections:
+        _, children = _section_children(section, folder, root)
+        for child in children:
+            if child.tag == "property":
+                name = parse_property(child).name
+                out[name] = float(child.attrib.get("value", out.get(name, 0.0)))
+            elif child.tag == "function" and child.attrib.get("name"):
+                out.setdefault(normalise(child.attrib["name"]), 0.0)
+            elif child.tag == "channel":
+                for c in child.children:
+                    if c.tag in ("documentation", "description"):
+                        continue
+                    if c.attrib.get("name"):
+                        out.setdefault(component_property(c.attrib["name"]), 0.0)
+                    for o in c.findall("output"):
+                        out.setdefault(normalise(o.inner_text()), 0.0)
+    return out
+
+
+def _split_sections(top: Node, exclude: tuple) -> tuple:
+    """The kept and the excluded FCS/system sections (``exclude``: names or files)."""
+    sections = [c for c in top.children if c.tag in ("flight_control", "system", "autopilot")]
+    if isinstance(exclude, str):
+        raise ValueError(
+            f"load: exclude_systems must be a tuple of system names; got the string {exclude!r} "
+            f"(write ({exclude!r},))."
+        )
+    exclude = tuple(exclude)
+    known = [n for s in sections for n in system_names(s)]
+    unknown = [n for n in exclude if n not in known]
+    if unknown:
+        raise ValueError(
+            f"{top.file!r}: exclude_systems names {', '.join(map(repr, unknown))}, not a system "
+            f"of this aircraft; its systems are {', '.join(map(repr, known)) or 'none'}."
+        )
+    dropped = [s for s in sections if set(system_names(s)) & set(exclude)]
+    return [s for s in sections if s not in dropped], dropped
+
+
+def parse(
+    path: Path, root, *, aerodynamics_only: bool = False, exclude_systems: tuple = ()
+) -> Parsed:
     """Read the aircraft file at ``path`` (its systems from ``root``'s ``systems`` folder
     or the aircraft's ``Systems`` folder); with ``aerodynamics_only``, the metrics, mass
-    balance, tanks and aerodynamics alone (no FCS, systems or other forces are read)."""
+    balance, tanks and aerodynamics alone (no FCS, systems or other forces are read);
+    ``exclude_systems``: the sections left out (by ``name=`` or ``file=``), what they define
+    in ``Parsed.excluded``."""
     top = read_xml(path, "JSBSim aircraft file")
     file = os.fspath(path)
     if top.tag != "fdm_config":
@@ -310,7 +401,7 @@ def parse(path: Path, root, *, aerodynamics_only: bool = False) -> Parsed:
     for child in [] if aerodynamics_only else top.children:
         if child.tag not in _TOP_LEVEL:
             raise fail(child, f"<{child.tag}> is not supported yet.")
-        if child.tag in ("external_reactions", "buoyant_forces") and child.children:
+        if child.tag == "buoyant_forces" and child.children:
             raise fail(
                 child,
                 f"<{child.tag}> is not supported yet (in flight: no forces but "
@@ -320,17 +411,19 @@ def parse(path: Path, root, *, aerodynamics_only: bool = False) -> Parsed:
             raise fail(child, f"file= on <{child.tag}> is not supported yet.")
     empty, cg, inertia, masses = _mass_balance(top.find("mass_balance"), file)
     propulsion = top.find("propulsion")
-    frame, forces, at_cg, moments, functions, shift, aero_declared = _aerodynamics(
+    frame, forces, at_cg, moments, functions, shift, aero_declared, hysteresis = _aerodynamics(
         top.find("aerodynamics"), file
     )
-    sections = [c for c in top.children if c.tag in ("flight_control", "system", "autopilot")]
+    sections, dropped = _split_sections(top, exclude_systems)
     if aerodynamics_only:
-        sections = []
+        sections, dropped = [], []
     root_path = None if root is None else Path(root)
     if root_path is None:
         candidate = Path(path).resolve().parent.parent.parent
         root_path = candidate if (candidate / "systems").is_dir() else None
     components, fcs_functions, declared = _fcs(sections, Path(path).parent, root_path)
+    excluded = _excluded_properties(dropped, Path(path).parent, root_path)
+    external = None if aerodynamics_only else top.find("external_reactions")
     return Parsed(
         file=file,
         name=top.attrib.get("name", Path(path).stem),
@@ -353,4 +446,7 @@ def parse(path: Path, root, *, aerodynamics_only: bool = False) -> Parsed:
         declared=declared,
         has_fcs=bool(sections),
         root=root_path,
+        excluded=excluded,
+        external=external if external is not None and external.children else None,
+        hysteresis=hysteresis,
     )
