@@ -528,8 +528,10 @@ def test_bad_input_messages(synthetic):
     no_rates = FlightLog(ts, {k: v for k, v in signals.items() if k not in ("p", "q", "r")})
     with pytest.raises(ValueError, match=r"needs 'p', 'q', 'r' for the initial state"):
         identify(model, no_rates, ["Cm_q"], signals=["alpha"])
-    with pytest.raises(ValueError, match=r"method must be one of output_error, equation_error"):
-        identify(model, log, ["Cm_q"], method="filter_error")
+    with pytest.raises(
+        ValueError, match=r"method must be one of output_error, equation_error, filter_error"
+    ):
+        identify(model, log, ["Cm_q"], method="kalman")
     with pytest.raises(ValueError, match=r"adjoint=...\) must be diffrax.ForwardMode\(\)"):
         identify(model, log, ["Cm_q"], adjoint="fwd")
     with pytest.raises(ValueError, match=r"solver=...\) must be an optimistix least-squares"):

@@ -232,9 +232,12 @@ def run_config(path) -> "tuple[object, dict]":
         estimate_initial_state=config["estimate_initial_state"],
         sensor_errors=config["sensor_errors"] or None,
         segment_duration=config["segment_duration"],
-        # The configuration's names, as objects.
-        solver=solver_named(config["optimizer"]),
-        adjoint=ADJOINTS[config["jac"]],
+        # The configuration's names, as objects (filter error takes neither).
+        **(
+            {}
+            if config["method"] == "filter_error"
+            else dict(solver=solver_named(config["optimizer"]), adjoint=ADJOINTS[config["jac"]])
+        ),
     )
     return result, config
 

@@ -20,6 +20,7 @@ from ._data import (
     provided_signals,
 )
 from ._equation import equation_error, equation_error_result, regressor_names
+from ._filter import DEFAULT_LENGTH_SCALE, FilterSetup, filter_error, substeps_for
 from ._layout import layout_of, start_values
 from ._options import DEFAULT_ADJOINT, DEFAULT_SOLVER, check_options, replace_deprecated
 from ._output import difference_noise_std, output_error, setup
@@ -28,7 +29,7 @@ from ._result import IdentificationResult
 from ._sensors import sensor_names
 from ._shooting import shooting_stage
 
-METHODS = ("output_error", "equation_error")
+METHODS = ("output_error", "equation_error", "filter_error")
 
 
 def _as_logs(logs) -> list:
@@ -45,6 +46,17 @@ def _as_logs(logs) -> list:
                 "objects (e.g. FlightLog.from_csv(path, columns=...))."
             )
     return logs
+
+
+def _check_filter_options(**given: bool) -> None:
+    """A one-line ``ValueError`` for an output-error option passed with filter error."""
+    for name, passed in given.items():
+        if passed:
+            raise ValueError(
+                f"identify({name}=...) does not apply to method='filter_error' (it fits by its "
+                "own forward-mode sensitivities through fixed RK4 steps of at most dt0 between "
+                f"samples); leave {name} out, or use method='output_error'."
+            )
 
 
 def identify(
@@ -75,10 +87,12 @@ def identify(
     tol: float | None = None,
     learning_rate: float | None = None,
     dt: float | None = None,
+    turbulence_scale: float | None = None,
 ) -> IdentificationResult:
     """Estimate ``params`` of ``model`` from flight logs.
 
-    Two methods (Klein & Morelli, *Aircraft System Identification*, AIAA 2006, ch. 5–6):
+    Three methods (Klein & Morelli, *Aircraft System Identification*, AIAA 2006, ch. 5–6;
+    Maine & Iliff, NASA RP-1168, 1986):
 
     - **Output error** (default): the model is simulated from each log's initial state
       (or, with ``segment_duration``, from the start of each segment: multiple
@@ -94,6 +108,23 @@ def identify(
       the differentiated airspeed, α, β, rates and attitude). Fast, needs no simulation,
       but biased by noise in the regressors: use it for start values
       (``initial="equation_error"``).
+    - **Filter error** (``method="filter_error"``), for logs flown in turbulence: an
+      extended Kalman filter runs through the model (``jax.lax.scan`` of RK4 steps between
+      samples, covariances from ``jax.jacfwd`` of the vector field), the gusts its process
+      noise: a random walk with the increments of an isotropic Dryden field of intensity
+      σ_t (estimated) and scale length ``turbulence_scale``, entering the model as a gust
+      ramp along the flight path (so with the gust rates that go with it). The cost is the
+      innovations' negative log-likelihood
+      ``J = ½ Σ_k [ν_kᵀ S_k⁻¹ ν_k + ln det S_k]``, ``ν_k = z_k − h(y⁻_k)`` the one-step
+      prediction errors, ``S_k`` their covariance. Minimised in rounds: σ_t by a 1-D
+      search of J, θ by Levenberg–Marquardt on ``S_k^{-1/2} ν_k`` at the round's gains;
+      the measurement noise from the signals' second differences (held). Standard
+      errors: the Cramér–Rao bounds of that Gauss–Newton information; the result also
+      carries ``turbulence_sigma`` and its ``turbulence_stderr``. Output error in
+      turbulence chases the gust response and its bounds are far too small; filter error
+      stays within them (``tests/test_identify_filter.py``,
+      ``benchmarks/identify_turbulence.py``). In calm air it agrees with output error.
+      The formulation and its assumptions: ``jaxaero/_identify/_filter.py``.
 
     **Arguments:**
 
@@ -121,7 +152,7 @@ def identify(
       or a list of these. The inertia tensor stays symmetric: (i, j) and (j, i) are one
       unknown. Only floating-point leaves can be fitted; an unknown path is refused with
       the nearest valid ones.
-    - ``method``: ``"output_error"`` or ``"equation_error"``.
+    - ``method``: ``"output_error"``, ``"equation_error"`` or ``"filter_error"``.
     - ``initial``: start values: ``None`` (the model's), ``"equation_error"`` (the
       ``LinearAero`` coefficients among ``params`` from an equation-error fit), or a dict
       key → value (a key of ``values``, with a value of its shape, or an element of
@@ -138,7 +169,7 @@ def identify(
       logs) of the initial airspeed, α, β, p, q, r (if the model takes body rates), roll,
       pitch and yaw (SI) — advisable with noisy logs, whose first sample is not the true
       state.
-    - ``sensor_errors`` (output error): a dict fitted signal → error kinds among
+    - ``sensor_errors`` (output and filter error): a dict fitted signal → error kinds among
       ``"bias"``, ``"scale"``, ``"delay"``, e.g. ``{"alpha": ("bias", "scale"),
       "q": ("bias",), "beta": ("delay",)}``, for data compatibility: the signal is
       modelled as measured by ``y_meas(t) = (1 + scale) · y_model(t − delay) + bias``,
@@ -198,7 +229,17 @@ def identify(
       log's sample interval: one Tsit5 step per sample, exact at the inputs' kinks, as
       the logged inputs are interpolated linearly between samples; about twice as fast;
       check the accuracy against the adaptive default for fast modes).
+      With filter error: the longest RK4 step between samples (default 0.05 s, the
+      interval cut into equal steps no longer).
     - ``dtype``: of the data and parameters (default: JAX's default float).
+    - ``turbulence_scale`` (filter error): the Dryden scale length ``L_u``, m (default
+      533.4 m, MIL-HDBK-1797's 1750 ft); only σ_t²/L is identified. Filter error takes
+      ``params``, ``initial``, ``signals``, ``wind``, ``estimate_wind``,
+      ``estimate_initial_state``, ``sensor_errors`` (bias and scale; a delay is not
+      causal in a filter), ``max_iterations`` (Levenberg–Marquardt steps per round),
+      ``noise_rounds`` (rounds), ``noise_tol`` (on σ_t), ``dt0`` and ``dtype``;
+      ``segment_duration``, ``solver``, ``adjoint``, ``rtol``, ``atol`` and ``max_steps``
+      are refused with it (one line naming the argument).
     - Deprecated (warn; to be removed): ``optimizer`` (``"levenberg_marquardt"``,
       ``"gauss_newton"``, ``"optax"``), ``tol`` and ``learning_rate`` (use ``solver``),
       ``jac`` (``"fwd"``, ``"rev"``: use ``adjoint``), ``dt`` (use ``dt0``).
@@ -261,6 +302,35 @@ def identify(
     check_options(solver, adjoint)
     if method not in METHODS:
         raise ValueError(f"identify: method must be one of {', '.join(METHODS)}; got {method!r}.")
+    if method == "filter_error":
+        _check_filter_options(
+            solver=solver is not DEFAULT_SOLVER,
+            adjoint=adjoint is not DEFAULT_ADJOINT,
+            rtol=rtol != 1e-7,
+            atol=atol != 1e-7,
+            max_steps=max_steps is not None,
+        )
+        if sensor_errors and any(
+            "delay" in ((k,) if isinstance(k, str) else tuple(k)) for k in sensor_errors.values()
+        ):
+            raise ValueError(
+                "identify(sensor_errors=...): a 'delay' needs method='output_error' (a delayed "
+                "output is not causal in a filter); with method='filter_error' fit 'bias' and "
+                "'scale' only."
+            )
+        if turbulence_scale is not None and not (
+            isinstance(turbulence_scale, int | float) and 0 < turbulence_scale < np.inf
+        ):
+            raise ValueError(
+                "identify(turbulence_scale=...) must be a positive length in m (the Dryden "
+                "scale length L_u, e.g. 533.4), or None for that default; got "
+                f"{turbulence_scale!r}."
+            )
+    elif turbulence_scale is not None:
+        raise ValueError(
+            "identify(turbulence_scale=...) is the filter's turbulence model: it needs "
+            f"method='filter_error'; got method={method!r}."
+        )
     if not isinstance(model, AbstractModel):
         raise ValueError(
             "identify: model must be a jaxaero model (a jaxaero.AbstractModel such as "
@@ -298,10 +368,10 @@ def identify(
                 "identify(segment_duration=...) must be a positive number of seconds (e.g. "
                 f"2.0), or None for single shooting; got {segment_duration!r}."
             )
-    if sensor_errors and method != "output_error":
+    if sensor_errors and method == "equation_error":
         raise ValueError(
-            "identify(sensor_errors=...) needs method='output_error' (the sensor model is "
-            f"applied to the simulated outputs); got method={method!r}."
+            "identify(sensor_errors=...) needs method='output_error' or 'filter_error' (the "
+            f"sensor model is applied to the predicted outputs); got method={method!r}."
         )
     if method == "equation_error":
         check_log_lengths(logs, model, None, len(layout.names))
@@ -351,6 +421,13 @@ def identify(
         noise_tol=float(noise_tol),
         labels=labels,
     )
+    if method == "filter_error":
+        fs = FilterSetup(
+            data,
+            float(DEFAULT_LENGTH_SCALE if turbulence_scale is None else turbulence_scale),
+            substeps_for(data, dt0),
+        )
+        return filter_error(fs, layout, start, **options)
     if segment_duration is None:
         return output_error(data, layout, start, solver, **options)
     theta, sigma, steps, messages = shooting_stage(

@@ -112,6 +112,18 @@ def _noise(result) -> list[str]:
     ]
 
 
+def _turbulence(result) -> list[str]:
+    """The estimated turbulence intensity (filter error), or nothing."""
+    sigma = getattr(result, "turbulence_sigma", None)
+    if sigma is None:
+        return []
+    return [
+        f"turbulence intensity σ_t = {sigma:.4g} ± {result.turbulence_stderr:.2g} m/s (rms "
+        f"per gust component, isotropic Dryden, L = {result.turbulence_length_scale:.4g} m; "
+        "the filter's process noise)"
+    ]
+
+
 def report(result, out_dir=None) -> str:
     """See ``IdentificationResult.report``."""
     steps = (
@@ -130,12 +142,17 @@ def report(result, out_dir=None) -> str:
         lines = [
             f"jaxaero identification ({result.method}): "
             + ("converged" if result.success else "NOT converged"),
-            steps + f", cost ½Σr² = {result.cost:.6g}",
+            steps
+            + (
+                f", cost ½Σ(νᵀS⁻¹ν + ln det S) = {result.cost:.6g}"
+                if result.method == "filter_error"
+                else f", cost ½Σr² = {result.cost:.6g}"
+            ),
         ]
     if not result.noise_settled:
         lines.append("(the noise estimates had not settled after the last round)")
     lines += ["", *_table(result), *_stderr_note(result), *_sensor_note(result)]
-    lines += ["", *_noise(result)]
+    lines += ["", *_noise(result), *_turbulence(result)]
     big = [
         (a, b, result.correlation[i, j])
         for i, a in enumerate(result.param_names)

@@ -38,7 +38,8 @@ class IdentificationResult(eqx.Module):
       a signal in ``noise_capped``: those whose residuals are not finite (where a
       simulation failed), which have no estimate (they were weighed with a σ of
       ``1e6``, i.e. left out).
-    - ``cost``: ``½ Σ r²`` of the weighted residuals at the solution; ``iterations``:
+    - ``cost``: ``½ Σ r²`` of the weighted residuals at the solution (filter error: the
+      innovations' negative log-likelihood ``½ Σ_k (ν_kᵀ S_k⁻¹ ν_k + ln det S_k)``); ``iterations``:
       solver steps (all relaxation rounds); ``rounds``: noise-relaxation rounds;
       ``success``: the solver converged (last round), every simulation succeeded and
       there are no ``diagnostics``; ``noise_settled``: the noise estimates changed by
@@ -57,7 +58,12 @@ class IdentificationResult(eqx.Module):
     - ``method``, ``signals``; ``fits``: per log, a dict of numpy arrays ``time``,
       ``measured``, ``predicted``, ``weight`` (n × signals), for ``report``
       (``predicted``: the model's prediction of the measurement, through the sensor
-      model where sensor errors are fitted).
+      model where sensor errors are fitted; filter error: the filter's one-step
+      prediction at each sample, before that sample's update).
+    - Filter error only (else ``None``): ``turbulence_sigma``, the estimated turbulence
+      intensity σ_t (m/s, rms per gust component of an isotropic Dryden field of scale
+      length ``turbulence_length_scale``, m), and its Cramér–Rao ``turbulence_stderr``;
+      at the floor (1e-3 m/s) the air was calm (its standard error is then ``inf``).
     """
 
     values: dict
@@ -83,6 +89,9 @@ class IdentificationResult(eqx.Module):
     noise_capped: tuple = ()
     diagnostics: tuple = ()
     sensor_errors: dict = eqx.field(default_factory=dict)
+    turbulence_sigma: float | None = None
+    turbulence_stderr: float | None = None
+    turbulence_length_scale: float | None = None
 
     @property
     def theta(self) -> np.ndarray:
