@@ -1,5 +1,5 @@
 """Peak memory of each pytest worker, and the suite's duration, with and without the
-release of compiled programs after a test once a worker holds 1.2 GB (``tests/conftest.py``).
+release of compiled programs once a worker holds 1.2 GB (``tests/conftest.py``).
 
     python benchmarks/bench_test_memory.py                     # the whole suite, both ways
     python benchmarks/bench_test_memory.py -- -m "not slow"    # pytest arguments after --
@@ -70,8 +70,8 @@ def run(
     summary = next((ln for ln in reversed(lines) if " in " in ln and "passed" in ln), lines[-1])
     per_file = []
     for line in files.read().splitlines():
-        name, peak, _ = line.split()
-        per_file.append((float(peak), name))
+        name, peak, _, seconds = line.split()
+        per_file.append((float(peak), name, float(seconds)))
     files.close()
     os.unlink(files.name)
     return time.perf_counter() - start, summary.strip("= "), peaks, sorted(per_file, reverse=True)
@@ -81,9 +81,15 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--no-baseline", action="store_true", help="skip the baseline run")
     parser.add_argument("--log", help="write pytest's output of the first run to this file")
+    parser.add_argument(
+        "--write-seconds",
+        action="store_true",
+        help="write each file's seconds (first run) to tests/file_seconds.txt, the order "
+        "tests/conftest.py hands files to the workers in",
+    )
     parser.add_argument("pytest_args", nargs="*", help="arguments for pytest (after --)")
     args = parser.parse_args()
-    runs = [("programs released (above 1.2 GB, after a test)", False)]
+    runs = [("programs released (above 1.2 GB after a file, 1.45 GB after a test)", False)]
     if not args.no_baseline:
         runs.append(("baseline: programs kept (JAXAERO_TEST_KEEP_COMPILED=1)", True))
     for k, (label, keep) in enumerate(runs):
@@ -92,7 +98,21 @@ def main():
         print(f"{label}: {wall:.0f} s wall; {summary}")
         print("  peak resident memory per process, GB: " + ", ".join(f"{v:.2f}" for v in workers))
         print("  highest peaks within one test file, GB: " + ", ".join(
-            f"{name} {peak:.2f}" for peak, name in per_file[:8]))  # fmt: skip
+            f"{name} {peak:.2f}" for peak, name, _ in per_file[:8]))  # fmt: skip
+        if k == 0 and args.write_seconds:
+            write_seconds(per_file)
+
+
+def write_seconds(per_file) -> None:
+    rows = sorted(((s, name) for _, name, s in per_file), reverse=True)
+    text = (
+        "# test file, seconds (one worker, 2-core VM): the order tests/conftest.py hands files "
+        "to the\n# workers in; rewritten by benchmarks/bench_test_memory.py --no-baseline "
+        "--write-seconds\n"
+    )
+    text += "".join(f"{name} {s:.1f}\n" for s, name in rows)
+    (ROOT / "tests" / "file_seconds.txt").write_text(text)
+    print(f"  wrote the seconds of {len(rows)} files to tests/file_seconds.txt")
 
 
 if __name__ == "__main__":

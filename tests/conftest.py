@@ -5,6 +5,7 @@ import ctypes
 import gc
 import os
 import sys
+import time
 from pathlib import Path
 
 # XLA's CPU compiler with its classic (non-"fusion emitter") code generation: the suite is
@@ -59,19 +60,22 @@ def _reset_peak() -> None:
             pass
 
 
-def _record_peak(name: str) -> None:
+def _record_peak(name: str, seconds: float) -> None:
     """Append this file's peak resident size to ``$JAXAERO_TEST_MEMORY_LOG`` (one line per
-    file: name, peak GB, resident GB at its end); read by ``benchmarks/bench_test_memory.py``."""
+    file: name, peak GB, resident GB at its end, wall seconds); read by
+    ``benchmarks/bench_test_memory.py``."""
     log = os.environ.get("JAXAERO_TEST_MEMORY_LOG")
     if not log:
         return
     peak = _status_gb("VmHWM")
     with open(log, "a") as f:
-        f.write(f"{name} {peak:.3f} {_status_gb('VmRSS'):.3f}\n")
+        f.write(f"{name} {peak:.3f} {_status_gb('VmRSS'):.3f} {seconds:.1f}\n")
 
 
-#: A worker's resident memory (GB) above which compiled programs are released after a test.
+#: A worker's resident memory (GB) above which compiled programs are released after the
+#: last test of a file, and (``_RELEASE_WITHIN_FILE_GB``) after any test.
 _RELEASE_ABOVE_GB = 1.2
+_RELEASE_WITHIN_FILE_GB = 1.45
 
 
 def _release() -> None:
@@ -84,24 +88,37 @@ def _release() -> None:
             pass
 
 
-@pytest.fixture(autouse=True)
-def _release_compiled_programs():
-    """After a test, once a worker holds more than 1.2 GB: drop JAX's compiled programs
-    and hand the freed memory back.
+def _path(item) -> str:
+    return item.nodeid.split("::")[0]
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_teardown(item, nextitem):
+    """After a test's teardown: drop JAX's compiled programs and hand the freed memory back,
+    once the worker holds more than 1.2 GB and the next test is in another file (or more
+    than 1.45 GB, whatever comes next).
 
     A pytest worker runs many tests one after another, and they compile their own flights
     and fits; without this a worker's memory grows with every program it has compiled (to
     about 6 GB over the suite; released only between files, one heavy file still reached
-    3 GB, and with a 1.8 GB threshold per test four files reached 2.1-2.4 GB: one test can
-    compile 0.6 GB of programs). ``jax.clear_caches`` drops them (a later test that needs
-    one again reads it from the persistent cache above or recompiles it), and glibc's
-    ``malloc_trim`` returns the freed pages to the system, which plain ``free`` keeps
-    (measured on one 6-DoF file: 1.0 GB resident -> 0.44 GB with both, 0.78 GB with the
-    trim alone). ``JAXAERO_TEST_KEEP_COMPILED=1`` keeps them (the baseline of
-    ``benchmarks/bench_test_memory.py``).
+    3 GB: one test can compile 0.6 GB of programs). ``jax.clear_caches`` drops them, and
+    glibc's ``malloc_trim`` returns the freed pages to the system, which plain ``free``
+    keeps (measured on one 6-DoF file: 1.0 GB resident -> 0.44 GB with both, 0.78 GB with
+    the trim alone). Within a file the tests share programs (fixtures, parametrised cases
+    of one flight), and a program with a host callback (``eqx.error_if``: every flight) is
+    never in the persistent cache, so a release there recompiles it from scratch: released
+    after every test above 1.2 GB (the previous rule; a worker's floor after a release is
+    1.1-1.4 GB late in the suite, so that was after nearly every test), the NESC DAVE-ML
+    cases 2-10 each recompiled the flight case 1 had compiled (test 10: 0.3 -> 32 s), and
+    each release itself took 1-2.5 s. ``JAXAERO_TEST_KEEP_COMPILED=1`` keeps everything
+    (the baseline of ``benchmarks/bench_test_memory.py``).
     """
     yield
-    if os.environ.get("JAXAERO_TEST_KEEP_COMPILED") != "1" and _resident_gb() > _RELEASE_ABOVE_GB:
+    if os.environ.get("JAXAERO_TEST_KEEP_COMPILED") == "1":
+        return
+    resident = _resident_gb()
+    last_of_file = nextitem is None or _path(nextitem) != _path(item)
+    if resident > _RELEASE_WITHIN_FILE_GB or (last_of_file and resident > _RELEASE_ABOVE_GB):
         _release()
 
 
@@ -109,8 +126,45 @@ def _release_compiled_programs():
 def _record_file_peak(request):
     """With ``$JAXAERO_TEST_MEMORY_LOG`` set: each file's own peak memory, logged."""
     _reset_peak()
+    start = time.perf_counter()
     yield
-    _record_peak(request.module.__name__)
+    _record_peak(request.module.__name__, time.perf_counter() - start)
+
+
+#: Each test file's measured seconds (``tests/file_seconds.txt``: name, seconds), for
+#: ordering; a file not listed counts as ``_UNLISTED_SECONDS``.
+_SECONDS_FILE = Path(__file__).with_name("file_seconds.txt")
+_UNLISTED_SECONDS = 20.0
+
+
+def _file_seconds() -> dict:
+    try:
+        lines = _SECONDS_FILE.read_text().splitlines()
+    except OSError:
+        return {}
+    rows = (line.split() for line in lines if line.strip() and not line.startswith("#"))
+    return {name: float(seconds) for name, seconds in rows}
+
+
+def pytest_collection_modifyitems(config, items):
+    """The longest test files first, each file's tests in their own order.
+
+    ``pytest-xdist`` (``--dist loadfile --no-loadscope-reorder``, pyproject.toml) hands the
+    files to the workers in this order, one at a time as they finish: longest first leaves
+    short files for the end, so the workers finish together instead of one running the
+    last long file alone (measured: the last 6 % of the suite's wall time on one worker,
+    with xdist's own order by number of tests). The seconds come from a whole-suite run
+    (``python benchmarks/bench_test_memory.py --no-baseline --write-seconds``)."""
+    seconds = _file_seconds()
+    first = {}
+    for k, item in enumerate(items):
+        first.setdefault(item.nodeid.split("::")[0], k)
+
+    def key(item):
+        path = item.nodeid.split("::")[0]
+        return (-seconds.get(Path(path).stem, _UNLISTED_SECONDS), first[path])
+
+    items.sort(key=key)
 
 
 @pytest.fixture(scope="module")
