@@ -49,6 +49,13 @@ CASES = {
     "f16": Case(
         "f16", 10000.0, 400.0, (0.05, 0.1, 0.1), dict(exclude_systems=("pushback", "hook"))
     ),
+    # The f16 without the rudder doublet: JSBSim's FGKinemat restarts each frame from its
+    # output property, which the f16's yaw-load-pid writes too (fcs/rudder-pos-norm), so
+    # that JSBSim's rudder follows the pid, not the yaw-scheduler, when the pilot's rudder
+    # command is not 0; jaxaero's kinematic follows its input (README.md, jsbsim_flights).
+    "f16-norudder": Case(
+        "f16", 10000.0, 400.0, (0.05, 0.1, 0.0), dict(exclude_systems=("pushback", "hook"))
+    ),
 }
 
 
@@ -127,7 +134,9 @@ def fly_jsbsim(case, model, rate, ic, commands, times, offsets, duration, sample
         fdm["simulation/do_simple_trim"] = 0
     fdm.run()
     engines = [n for _, names in _engine_properties(model) for n in names]
-    start = {n: fdm[n] for n in _STATE + tuple(engines)}
+    # Where the FCS has no one-pass rest (the f16's g-loop), its states come from JSBSim.
+    fcs = model.fcs_value_properties if model.rest_loop else ()
+    start = {n: fdm[n] for n in _STATE + tuple(engines) + fcs}
     trim = {}
     for k in model.input_names:
         try:
@@ -175,7 +184,8 @@ def glide_trim(model, case):
 
 def start_state(model, start, trim):
     """jaxaero's state at JSBSim's start: flight state, inertial body rates, the FCS at rest
-    for the commands, the engines' states copied."""
+    for the commands (where it has no one-pass rest, ``model.rest_loop``: its states from
+    JSBSim's component values, ``model.fcs_from_values``), the engines' states copied."""
     ic = {
         "ic/geod-alt-ft": start["position/geod-alt-ft"],
         "ic/lat-geod-rad": start["position/lat-geod-rad"],
@@ -188,6 +198,8 @@ def start_state(model, start, trim):
         "ic/psi-true-rad": start["attitude/psi-rad"],
     }
     y0 = model.initial_state_from_jsbsim(ic, controls=trim)
+    if model.rest_loop:  # no one-pass rest (the f16): the FCS states from JSBSim's values
+        y0 = model.fcs_from_values(y0, start)
     omega = jnp.asarray([start[f"velocities/{a}i-rad_sec"] for a in "pqr"])
     y0 = dataclasses.replace(y0, body_rates=omega)
     engines = {p: jnp.asarray([start[n] for n in names]) for p, names in _engine_properties(model)}

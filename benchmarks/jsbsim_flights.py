@@ -6,7 +6,14 @@ doublet and rudder doublet; per aircraft and signal, jaxaero's error against JSB
 and a verdict: error ≤ K |120 − 1 200| + floor. Exits 1 if any aircraft fails or is
 refused. See README.md.
 
-    python benchmarks/jsbsim_flights.py [--aircraft SGS c172x 737 f16] [--quick]
+The f16 (its FCS states from JSBSim's values at the start: no one-pass rest) passes at
+K = 1 without the rudder doublet (``f16-norudder``: ratios ≤ 0.21) and FAILS with it
+(ratios up to 2.7 in β, ψ, r from the doublet on, 2026-12-18): JSBSim's kinematic restarts
+each frame from its output property, which the f16's yaw-load-pid writes too, so that
+JSBSim's rudder follows the pid plus one frame's traverse step, not the yaw-scheduler
+(README.md). K is not raised for it.
+
+    python benchmarks/jsbsim_flights.py [--aircraft SGS c172x 737 f16 f16-norudder] [--quick]
 """
 
 import argparse

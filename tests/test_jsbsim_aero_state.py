@@ -331,3 +331,172 @@ def test_lift_reading_cl_squared_is_refused(tmp_path, through):
     assert f"{str(path)!r}, line {_line_of(path, 'aero/cl-squared')}, <property>" in message
     assert "algebraic loop" in message and "LIFT" in message
     assert ("'aero/cl2-copy'" in message) == through
+
+
+# -- FGAuxiliary's velocities and the pilot's load factors (the f16's FCS reads them) -------
+
+F16 = dict(exclude_systems=("pushback", "hook"))
+F16_IC = {"ic/h-sl-ft": 10000.0, "ic/vc-kts": 400.0, "ic/lat-geod-deg": 45.0,
+          "ic/long-gc-deg": 10.0, "ic/psi-true-deg": 30.0, "ic/phi-deg": 10.0,
+          "ic/theta-deg": 2.0}  # fmt: skip
+WIND_NE_FPS = (30.0, -20.0)  # a steady wind: Earth-relative and air-relative differ
+AUX = ("velocities/vc-kts", "velocities/vg-fps", "velocities/u-fps", "velocities/v-fps",
+       "velocities/w-fps")  # fmt: skip
+_LOADS = tuple(f"accelerations/n-pilot-{a}-norm" for a in "xyz")
+_FRAME = ("position/geod-alt-ft", "position/lat-geod-rad", "position/long-gc-rad",
+          "velocities/vt-fps", "aero/alpha-rad", "aero/beta-rad", "attitude/theta-rad",
+          "attitude/phi-rad", "attitude/psi-rad", "velocities/p-rad_sec",
+          "velocities/q-rad_sec", "velocities/r-rad_sec", "inertia/mass-slugs",
+          *(f"forces/fb{a}-total-lbs" for a in "xyz"),
+          *(f"accelerations/{a}idot-rad_sec2" for a in "pqr"),
+          *(f"velocities/{a}i-rad_sec" for a in "pqr"), "velocities/mach", "atmosphere/P-psf",
+          *AUX, *_LOADS)  # fmt: skip
+
+
+def fly_f16_jsbsim(frames=240, every=40):
+    """JSBSim's f16 at 120 Hz in the wind through sines of the three commands: the
+    properties of ``_FRAME`` after every frame, kept every ``every`` (and the one before)."""
+    fdm = jsbsim.FGFDMExec(jsbsim.get_default_root_dir())
+    fdm.set_debug_level(0)
+    fdm.set_dt(1.0 / 120)
+    assert fdm.load_model("f16")
+    for k, v in F16_IC.items():
+        fdm[k] = v
+    fdm["propulsion/set-running"] = -1
+    fdm["propulsion/fuel_freeze"] = 1
+    assert fdm.run_ic()
+    fdm["atmosphere/wind-north-fps"], fdm["atmosphere/wind-east-fps"] = WIND_NE_FPS
+    out = []
+    for i in range(1, frames + 1):
+        fdm["fcs/elevator-cmd-norm"] = 0.2 * np.sin(i / 20)
+        fdm["fcs/aileron-cmd-norm"] = 0.3 * np.sin(i / 13)
+        fdm["fcs/rudder-cmd-norm"] = 0.3 * np.sin(i / 17)
+        fdm.run()
+        if i % every in (0, every - 1):
+            out.append({n: fdm[n] for n in _FRAME})
+    return out
+
+
+def _state_of(model, frame, wind):
+    ic = {
+        "ic/geod-alt-ft": frame["position/geod-alt-ft"],
+        "ic/lat-geod-rad": frame["position/lat-geod-rad"],
+        "ic/long-gc-rad": frame["position/long-gc-rad"],
+        "ic/vt-fps": frame["velocities/vt-fps"],
+        "ic/alpha-rad": frame["aero/alpha-rad"],
+        "ic/beta-rad": frame["aero/beta-rad"],
+        "ic/theta-rad": frame["attitude/theta-rad"],
+        "ic/phi-rad": frame["attitude/phi-rad"],
+        "ic/psi-true-rad": frame["attitude/psi-rad"],
+        **{f"ic/{a}-rad_sec": frame[f"velocities/{a}-rad_sec"] for a in "pqr"},
+    }
+    return model.initial_state_from_jsbsim(ic, wind=wind)
+
+
+def test_auxiliary_velocities_equal_jsbsim(quiet):
+    """``velocities/vc-kts`` (the compressible pitot formula, FGAuxiliary's), ``vg-fps``
+    (horizontal Earth-relative speed) and ``u-fps``, ``v-fps``, ``w-fps`` (Earth-relative
+    body axes, FGPropagate's) on JSBSim's own f16 states in a 36 ft/s wind equal JSBSim's
+    of the same frame. The pitot formula on JSBSim's own Mach and pressure: 1e-12 relative
+    (sub- and supersonic); on this package's air data: 5e-6 relative (its US76 pressure and
+    speed of sound at the geodetic height against JSBSim's atmosphere at its height along
+    the radius: 2.9e-6 measured). The velocities: 1e-6 ft/s (the state's float round trip
+    through Euler angles)."""
+    from jaxaero.jsbsim._auxiliary import FPS_TO_KTS, calibrated_airspeed_fps
+
+    model = ja.jsbsim.load("f16", **F16)
+    north, east = WIND_NE_FPS
+    wind = ja.wind.Constant(jnp.array([north, east, 0.0]) * FT)
+    frames = fly_f16_jsbsim()
+    for frame in frames:
+        vc = calibrated_airspeed_fps(frame["velocities/mach"], frame["atmosphere/P-psf"])
+        np.testing.assert_allclose(vc * FPS_TO_KTS, frame["velocities/vc-kts"], rtol=1e-12)
+        got = model.flight_properties(_state_of(model, frame, wind), wind)
+        np.testing.assert_allclose(got["velocities/vc-kts"], frame["velocities/vc-kts"],
+                                   rtol=5e-6)  # fmt: skip
+        for k in AUX[1:]:
+            np.testing.assert_allclose(got[k], frame[k], rtol=0, atol=1e-6, err_msg=k)
+    # The wind matters: Earth-relative u differs from the air-relative one by metres/s.
+    assert abs(got["velocities/u-fps"] - got["velocities/u-aero-fps"]) > 10.0
+
+
+@pytest.mark.parametrize("mach", [0.3, 0.9, 1.5, 2.2])
+def test_calibrated_airspeed_equals_jsbsim_above_mach_one(quiet, mach):
+    """JSBSim's own ``velocities/vc-kts`` at its trim-free start at 30 000 ft and Mach
+    ``mach`` (above 1: Rayleigh's pitot formula and the fixed-point inversion) equals the
+    formula on JSBSim's Mach and pressure to 1e-12 relative."""
+    from jaxaero.jsbsim._auxiliary import FPS_TO_KTS, calibrated_airspeed_fps
+
+    fdm = jsbsim.FGFDMExec(jsbsim.get_default_root_dir())
+    fdm.set_debug_level(0)
+    assert fdm.load_model("f16")
+    fdm["ic/h-sl-ft"], fdm["ic/mach"] = 30000.0, mach
+    assert fdm.run_ic()
+    vc = calibrated_airspeed_fps(fdm["velocities/mach"], fdm["atmosphere/P-psf"])
+    np.testing.assert_allclose(vc * FPS_TO_KTS, fdm["velocities/vc-kts"], rtol=1e-12)
+
+
+def test_pilot_load_factors_equal_jsbsim(quiet):
+    """``pilot_load_factors`` (``(F/m + ω̇ × r + ω × (ω × r))/g₀`` at the eyepoint ``r``
+    from this package's c.g.) with JSBSim's own forces, mass and ω̇ of one frame and its
+    inertial rates of the next equals JSBSim's ``accelerations/n-pilot-*-norm`` of that
+    next frame (JSBSim's FGAuxiliary reads the accelerations one frame behind) to 1e-7
+    (float noise; the ω̇ × r and ω × (ω × r) terms are about 1e-2 here)."""
+    from jaxaero.jsbsim._auxiliary import pilot_load_factors
+
+    model = ja.jsbsim.load("f16", **F16)
+    frames = fly_f16_jsbsim()
+    for before, frame in zip(frames[::2], frames[1::2], strict=True):
+        force = np.array([before[f"forces/fb{a}-total-lbs"] for a in "xyz"])
+        omega = np.array([frame[f"velocities/{a}i-rad_sec"] for a in "pqr"])
+        omega_dot = np.array([before[f"accelerations/{a}idot-rad_sec2"] for a in "pqr"])
+        got = pilot_load_factors(
+            jnp.asarray(force / before["inertia/mass-slugs"]), jnp.asarray(omega),
+            jnp.asarray(omega_dot), model.eyepoint_ft, 32.174049,
+        )  # fmt: skip
+        for k in _LOADS:
+            np.testing.assert_allclose(got[k], frame[k], rtol=0, atol=1e-7, err_msg=k)
+
+
+def test_pilot_load_factors_are_this_evaluations():
+    """The load factors the f16's FCS sees are this evaluation's: ``inputs.aero``'s
+    ``accelerations/n-pilot-*-norm`` equal the formula with the same evaluation's specific
+    force (``outputs.specific_force_b``) and the vector field's ω̇ (1e-12)."""
+    from jaxaero.jsbsim._auxiliary import pilot_load_factors
+
+    model = ja.jsbsim.load("f16", **F16)
+    wind = ja.wind.Constant(jnp.array([10.0, -5.0, 1.0]))
+    state = model.initial_state(altitude=3000.0, airspeed=200.0, alpha=0.05, beta=0.02,
+                                euler=jnp.array([0.2, 0.05, 0.3]),
+                                body_rates=jnp.array([0.1, 0.05, -0.03]))  # fmt: skip
+
+    def controls(t, y):
+        return {"fcs/elevator-cmd-norm": -0.1, "fcs/rudder-cmd-norm": 0.1}
+
+    out = model.outputs(0.0, state, wind, controls)
+    d = model.vector_field(0.0, state, wind, controls)
+    want = pilot_load_factors(
+        out.specific_force_b / FT, state.body_rates, d.body_rates, model.eyepoint_ft, 32.174049
+    )
+    for k in _LOADS:
+        np.testing.assert_allclose(out.inputs.aero[k], want[k], rtol=0, atol=1e-12)
+    assert abs(out.inputs.aero["accelerations/n-pilot-z-norm"]) > 0.1
+
+
+def test_forces_reading_pilot_load_factors_are_refused(tmp_path):
+    """A moment that reads ``accelerations/n-pilot-z-norm`` with no FCS state between is
+    an algebraic loop: refused in one line naming file, element and line."""
+    read = "<property>accelerations/n-pilot-z-norm</property>"
+
+    def edit(text):
+        assert text.count(CM_Q) == 1
+        return text.replace(CM_Q, f"            <product><value>0.01</value>{read}</product>\n"
+                            + CM_Q, 1)  # fmt: skip
+
+    path = write_variant(tmp_path, "nz", edit)
+    with pytest.raises(ValueError) as info:
+        ja.jsbsim.load(path)
+    message = str(info.value)
+    assert "\n" not in message
+    assert f"{str(path)!r}, line {_line_of(path, 'n-pilot-z-norm')}, <property>" in message
+    assert "algebraic loop" in message

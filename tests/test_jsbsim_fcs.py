@@ -737,3 +737,34 @@ def test_external_reactions_equal_jsbsims(quiet, tmp_path):
         jsb[True][f"accelerations/{a}"] - jsb[False][f"accelerations/{a}"] for a in accelerations
     ]
     np.testing.assert_allclose(np.asarray(change), expected, rtol=1e-9, atol=1e-9)
+
+
+def test_f16_fcs_from_jsbsims_values(quiet):
+    """The f16's FCS (no one-pass rest: ``fcs_at_rest`` refused) set from JSBSim's own
+    component values after its trim (``fcs_from_values``) gives back JSBSim's values: each
+    kinematic's and pid's value equals JSBSim's to 1e-9 (the kinematics hold the value;
+    a pid's integral is its value less kp times its input, JSBSim's input given); a
+    missing value is refused by name."""
+    model = ja.jsbsim.load("f16", exclude_systems=("pushback", "hook"))
+    fdm = jsbsim.FGFDMExec(jsbsim.get_default_root_dir())
+    fdm.set_debug_level(0)
+    fdm.set_dt(1.0 / 120)
+    assert fdm.load_model("f16")
+    for k, v in {"ic/h-sl-ft": 10000.0, "ic/vc-kts": 400.0, "ic/gamma-deg": 0.0}.items():
+        fdm[k] = v
+    fdm["propulsion/set-running"] = -1
+    assert fdm.run_ic()
+    fdm["simulation/do_simple_trim"] = 0
+    for _ in range(60):  # half a second off the trim: the pids and kinematics moving
+        fdm["fcs/aileron-cmd-norm"] = 0.1
+        fdm.run()
+    values = {n: fdm[n] for n in model.fcs_value_properties}
+    state = model.initial_state(altitude=3000.0, airspeed=200.0)
+    with pytest.raises(ValueError, match="fcs_from_values needs the values of fcs/g-load-pid"):
+        model.fcs_from_values(state, {k: v for k, v in values.items() if k != "fcs/g-load-pid"})
+    state = model.fcs_from_values(state, values)
+    env = Environment({**values, **{c.key: state.engine["fcs"][k] for k, c in model.dynamic}}, {})
+    for k, c in model.dynamic:
+        np.testing.assert_allclose(c.output(state.engine["fcs"][k], env), fdm[k], atol=1e-9,
+                                   err_msg=k)  # fmt: skip
+    assert abs(fdm["fcs/roll-rate-pid"]) > 1e-3 and abs(fdm["fcs/aileron-position"]) > 1e-3

@@ -1,7 +1,7 @@
 """Issue 15's flights, short: the shipped c172x flown by ``jaxaero.jsbsim`` and by JSBSim
 itself, live (pip ``jsbsim``), from JSBSim's trim through the same 3-2-1-1 elevator,
 aileron doublet and rudder doublet, 3 s (``benchmarks/jsbsim_flights.py`` flies SGS,
-c172x and 737 for 30 s with the same rule).
+c172x, 737 and the f16 for 30 s with the same rule), and the f16, 2 s (below).
 
 The start is JSBSim's own trim (``do_simple_trim``, longitudinal) at 3 000 ft, 100 kt: the
 same state (its 1 200 Hz run's, engine RPM and manifold pressure included) and commands in
@@ -22,6 +22,19 @@ JSBSim's own 120 Hz frame) the airspeed is off by 0.036 m/s against a JSBSim 120
 Hz difference of 4e-4, at ``k = 1 000`` by 1.5e-3, at ``3 000`` by 5e-4, at ``10⁴`` by
 2.5e-4 (measured). Floors: 1e-3 m, 1e-5 m/s, 1e-6 rad, 1e-6 rad/s (the start's own float
 noise is far below).
+
+The f16 (10 000 ft, 400 kt, its pushback and hook systems left out) flies 2 s through the
+elevator 3-2-1-1 (0.05) and the aileron doublet (0.1), with the same K and floors. Its FCS
+reads the calibrated airspeed, the ground speed, the Earth-relative body velocities and the
+pilot's load factors; its g-loop (load factor, pid, elevator kinematic, forces) has no
+one-pass rest, so its FCS states start at JSBSim's component values after JSBSim's trim
+(``fcs_from_values``). Tracking gain 10³/s (its kinematics 1 ms behind; no actuator
+hysteresis here): measured ratios ≤ 0.27 of the bound, in about a third of the c172x's
+compile-and-run time at 10⁴. No rudder input: JSBSim's FGKinemat restarts each frame from
+its output property, which the f16's yaw-load-pid writes too (``fcs/rudder-pos-norm``), so
+JSBSim's rudder follows the pid plus one frame's traverse step while the pilot's rudder
+command is not 0, where jaxaero's kinematic follows its input (with the rudder doublet the
+30-s benchmark's f16 is off by 2.5 times JSBSim's gap in β and r).
 """
 
 import dataclasses
@@ -93,9 +106,10 @@ def _row(fdm):
             fdm["velocities/qi-rad_sec"], fdm["velocities/ri-rad_sec"]]  # fmt: skip
 
 
-def fly_jsbsim(name, ic, rate, times, offsets, engines):
+def fly_jsbsim(name, ic, rate, times, offsets, engines, extra=(), duration=DURATION):
     """JSBSim trimmed at ``ic`` then flown through the schedule: the start (state,
-    commands, engine states) and the samples (``_row``) every ``SAMPLE`` s."""
+    commands, engine states, the properties ``extra``) and the samples (``_row``) every
+    ``SAMPLE`` s."""
     fdm = _fdm(name, rate)
     for k, v in ic.items():
         fdm[k] = v
@@ -104,10 +118,10 @@ def fly_jsbsim(name, ic, rate, times, offsets, engines):
     assert fdm.run_ic()
     fdm["simulation/do_simple_trim"] = 0
     fdm.run()  # one frame at the trim (as tests/test_jsbsim_piston.py)
-    start = {n: fdm[n] for n in _STATE + engines}
+    start = {n: fdm[n] for n in _STATE + engines + tuple(extra)}
     trim = {n: fdm[n] for n in COMMANDS}
     rows, every = [], int(round(SAMPLE * rate))
-    for i in range(1, int(round(DURATION * rate)) + 1):
+    for i in range(1, int(round(duration * rate)) + 1):
         t = i / rate
         for k, d in offsets.items():
             fdm[k] = trim[k] + np.interp(t, times, d)
@@ -126,8 +140,10 @@ def metric(rows, lat0, lon0):
 
 
 def start_state(model, start, trim):
-    """jaxaero's state at JSBSim's start: flight state, FCS at rest for the commands, the
-    engines' states copied (a piston's RPM and manifold pressure)."""
+    """jaxaero's state at JSBSim's start: flight state, FCS at rest for the commands (where
+    it has no one-pass rest, ``model.rest_loop``: its states from JSBSim's component values,
+    ``fcs_from_values``), the engines' states copied (a piston's RPM and manifold pressure,
+    a turbine's N1 and N2)."""
     ic = {
         "ic/geod-alt-ft": start["position/geod-alt-ft"],
         "ic/lat-geod-rad": start["position/lat-geod-rad"],
@@ -141,23 +157,27 @@ def start_state(model, start, trim):
     }
     commands = {k: v for k, v in trim.items() if k in model.input_names}
     y0 = model.initial_state_from_jsbsim(ic, controls=commands)
+    if model.rest_loop:
+        y0 = model.fcs_from_values(y0, start)
     omega = jnp.asarray([start[f"velocities/{a}i-rad_sec"] for a in "pqr"])
     y0 = dataclasses.replace(y0, body_rates=omega)
-    engines = {
-        e.prefix: jnp.asarray([start[e.prefix + "/propeller-rpm"], start[e.prefix + "/map-pa"]])
-        for e in model.engines
-    }
+    engines = {e.prefix: jnp.asarray([start[n] for n in _engine_names(e)]) for e in model.engines}
     if engines:
         y0 = dataclasses.replace(y0, engine={**y0.engine, "engines": engines})
     return y0, commands
 
 
-def fly_jaxaero(model, y0, commands, times, offsets):
+def _engine_names(engine):
+    pair = ("propeller-rpm", "map-pa") if hasattr(engine, "propeller") else ("n1", "n2")
+    return tuple(f"{engine.prefix}/{q}" for q in pair)
+
+
+def fly_jaxaero(model, y0, commands, times, offsets, duration=DURATION, **options):
     values = {k: jnp.asarray(commands.get(k, 0.0) + d) for k, d in offsets.items()}
     values.update({k: jnp.asarray(v) for k, v in commands.items() if k not in offsets})
-    ts = np.arange(1, int(round(DURATION / SAMPLE)) + 1) * SAMPLE
-    traj = ja.simulate(model, y0, t1=DURATION, ts=ts, controls=ja.controls.Schedule(times, values),
-                       rtol=1e-9, atol=1e-9)  # fmt: skip
+    ts = np.arange(1, int(round(duration / SAMPLE)) + 1) * SAMPLE
+    traj = ja.simulate(model, y0, t1=duration, ts=ts, controls=ja.controls.Schedule(times, values),
+                       rtol=1e-9, atol=1e-9, **options)  # fmt: skip
     assert bool(traj.success)
     yaw, pitch, roll = (np.asarray(traj.euler[:, i]) for i in range(3))
     rates = np.asarray(traj.body_rates)
@@ -207,3 +227,55 @@ def test_c172x_flies_as_jsbsim(c172x):
     assert np.all(error <= bound), table
     fine = c172x["fine"]
     assert np.ptp(fine[:, 4]) > 0.01 and np.ptp(fine[:, 9]) > 0.05 and np.ptp(fine[:, 11]) > 0.02
+
+
+# -- the f16: the pilot's load factors, calibrated and ground speed, FCS states from JSBSim --
+
+F16_DURATION = 2.0
+F16_TRACKING_GAIN = 1e3  # 1/s: the kinematics 1 ms behind (module docstring)
+#: No rudder input: JSBSim's FGKinemat restarts each frame from its output property, which
+#: the f16's yaw-load-pid writes too (``fcs/rudder-pos-norm``), so that JSBSim's rudder
+#: follows the pid rather than the yaw-scheduler while the pilot's rudder command is not 0
+#: (a per-frame step: see the module docstring); jaxaero's kinematic follows its input.
+F16_AMPLITUDES = {"fcs/elevator-cmd-norm": 0.05, "fcs/aileron-cmd-norm": 0.1,
+                  "fcs/rudder-cmd-norm": 0.0}  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def f16(quiet):
+    model = ja.jsbsim.load(
+        "f16", earth=ja.WGS84(), exclude_systems=("pushback", "hook"),
+        tracking_gain=F16_TRACKING_GAIN,
+    )  # fmt: skip
+    assert model.rest_loop  # the g-loop through a kinematic: the FCS states from JSBSim
+    ic = {"ic/h-sl-ft": 10000.0, "ic/vt-kts": 400.0, "ic/gamma-deg": 0.0}
+    engines = tuple(n for e in model.engines for n in _engine_names(e))
+    times, offsets = schedule(F16_DURATION, F16_AMPLITUDES, ramp=0.04)
+    runs = {
+        rate: fly_jsbsim(
+            "f16", ic, rate, times, offsets, engines, model.fcs_value_properties, F16_DURATION
+        )  # fmt: skip
+        for rate in (120, 1200)
+    }
+    start, trim, fine = runs[1200]
+    y0, commands = start_state(model, start, trim)
+    max_steps = int(F16_DURATION * F16_TRACKING_GAIN) + 16384  # steps of about 3/k at most
+    ours = fly_jaxaero(model, y0, commands, times, offsets, F16_DURATION, max_steps=max_steps)
+    lat0, lon0 = start["position/lat-geod-rad"], start["position/long-gc-rad"]
+    return {k: metric(v, lat0, lon0) for k, v in
+            (("ours", ours), ("fine", fine), ("coarse", runs[120][2]))}  # fmt: skip
+
+
+@pytest.mark.slow  # the f16's flight compiles: over 10 s (README)
+def test_f16_flies_as_jsbsim(f16):
+    """The f16 (its FCS reads ``velocities/vc-kts``, ``vg-fps``, ``u-fps``, ``v-fps`` and
+    the pilot's ``accelerations/n-pilot-y-norm``, ``n-pilot-z-norm`` through PIDs and
+    kinematics) from JSBSim's trim, its FCS states taken from JSBSim's component values
+    (``fcs_from_values``: the g-loop has no one-pass rest), 2 s through the elevator 3-2-1-1
+    and the aileron doublet: every signal within ``K |120 − 1 200 Hz| + floor`` (K = 1, as
+    the c172x); the inputs moved it."""
+    error, bound = compare(f16["ours"], f16["fine"], f16["coarse"])
+    table = dict(zip(SIGNALS, zip(error, bound, strict=True), strict=True))
+    assert np.all(error <= bound), table
+    fine = f16["fine"]
+    assert np.ptp(fine[:, 4]) > 2e-3 and np.ptp(fine[:, 9]) > 0.02

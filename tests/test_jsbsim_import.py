@@ -369,26 +369,43 @@ def test_census_of_shipped_aircraft(capsys):
 
 #: Shipped aircraft that load as flight models since the stall hysteresis and
 #: ``<external_reactions>`` (with the reason): 21 of the 60 loaded before (with propulsion
-#: or without), 24 now, and the c172x with its autopilot systems left out.
+#: or without), 24 then, and the c172x with its autopilot systems left out. Since the
+#: auxiliary properties (``velocities/vc-kts``, ``vg-fps``, ``u-fps`` …, the pilot's load
+#: factors): 26 (``AUXILIARY_LOADED``), and the f16 with its pushback and hook left out.
 NEWLY_LOADED = {"787-8": "external_reactions", "c172p": "stall hysteresis",
                 "c172r": "stall hysteresis"}  # fmt: skip
+AUXILIARY_LOADED = {
+    "f22": ({}, "velocities/u-fps, v-fps in its FCS"),
+    "B17": ({"without_propulsion": True}, "velocities/u-fps, w-fps in its aero"),
+}
 
 
 def test_shipped_aircraft_that_load_now(quiet):
     """The three above load; the c172x with its navigation, fuel-volume, GNC and autopilot
-    systems left out; the f16 with its pushback and hook systems left out gets past its
-    external reactions and stops at the next thing not supplied yet (its FCS reads the
-    calibrated airspeed and the pilot-station load factors), named with its line."""
+    systems left out; the f16 with its pushback and hook systems left out (its FCS reads
+    the calibrated airspeed, the ground speed, the Earth-relative body velocities and the
+    pilot-station load factors, and its g-loop runs through a kinematic: no one-pass rest,
+    ``rest_loop`` names the read); the shipped f16 as it is still stops at its pushback
+    system's wheel speed (ground reactions), named with its line."""
     for name in NEWLY_LOADED:
         ja.jsbsim.load(name)
+    for name, (options, _) in AUXILIARY_LOADED.items():
+        assert {"velocities/u-fps"} <= ja.jsbsim.load(name, **options).reads
     excluded = ("Navigation", "Fuel content in volume", "GNCUtilities", "Autopilot", "c172ap")
     model = ja.jsbsim.load("c172x", exclude_systems=excluded)
     assert "aero/stall-hyst-norm" in dict(model.dynamic)
     model = ja.jsbsim.load("787-8")
     assert "external_reactions/pushback/magnitude" in model.input_names
-    with pytest.raises(ValueError, match=r"f16.xml', line \d+, <test>: reads the unknown "
-                       "property 'velocities/vc-kts'"):  # fmt: skip
-        ja.jsbsim.load("f16", exclude_systems=("pushback", "hook"))
+    model = ja.jsbsim.load("f16", exclude_systems=("pushback", "hook"))
+    assert "accelerations/n-pilot-z-norm" in model.reads and model.eyepoint_ft is not None
+    assert "'accelerations/n-pilot-z-norm', which the forces or moments read at rest" in (
+        model.rest_loop
+    )
+    with pytest.raises(ValueError, match="fcs_at_rest|cannot put this FCS at rest"):
+        model.fcs_at_rest(model.initial_state(altitude=3000.0, airspeed=200.0), {})
+    with pytest.raises(ValueError, match=r"pushback.xml', line \d+, <test>: reads the unknown "
+                       "property 'gear/unit/wheel-speed-fps'"):  # fmt: skip
+        ja.jsbsim.load("f16")
 
 
 def _line_of(path, pattern):

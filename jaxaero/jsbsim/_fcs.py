@@ -638,6 +638,32 @@ class DynamicComponent(eqx.Module):
             return jnp.stack(out) if out else jnp.zeros((0,))
         return jnp.stack([self._target(env)])
 
+    def state_from_value(self, y, env) -> Array:
+        """The state whose value is ``y`` (e.g. JSBSim's value of the component) with the
+        present input of ``env``, each part in steady motion: a filter's, kinematic's,
+        actuator's stages at ``y`` (less a bias), a pid's integral ``y − kp u`` (standard
+        form ``y/kp − u``) with its filtered derivative at the input, i.e. the derivative
+        term 0; an unclipped ``y``. Refused for lead-lag and second-order filters (their
+        state is not one value)."""
+        kind = self.kind
+        y = jnp.asarray(y)
+        if kind in ("lag_filter", "kinematic", "stall_hysteresis"):
+            return jnp.stack([y])
+        if kind == "washout_filter":
+            return jnp.stack([self.input(env) - y])
+        if kind == "pid":
+            kp = self.coefficients[0](env)
+            u = self.input(env) if self.feedthrough else jnp.zeros(())
+            integral = y / kp - u if self.standard else y - kp * u
+            return jnp.stack([integral, self.input(env)] if self.differenced else [integral])
+        if kind == "actuator":
+            v = y if self.bias is None else y - self.bias
+            return jnp.stack([v] * self.size) if self.size else jnp.zeros((0,))
+        raise ValueError(
+            f"{self.where}: the state of a {kind} is not given by its value alone; give "
+            "the FCS states in state.engine['fcs'] instead."
+        )
+
     def __call__(self, env: Environment) -> Array:
         x = env.values.get(self.key)
         if x is None:

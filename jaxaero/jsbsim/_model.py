@@ -48,7 +48,7 @@ from ..models._base import (
     model_outputs,
     translational,
 )
-from ..models._six_dof import angle_rates, sequential_derivative
+from ..models._six_dof import angle_rates, rotational_acceleration, sequential_derivative
 from ..wind import Calm
 from ..wind._kinematics import aerodynamic_rates
 from ._aerodynamics import (
@@ -58,6 +58,13 @@ from ._aerodynamics import (
     external_reads,
     mass_properties,
     metrics_properties,
+    structural_to_body,
+)
+from ._auxiliary import (
+    FPS_TO_KTS,
+    PILOT_PROPERTIES,
+    calibrated_airspeed_fps,
+    pilot_load_factors,
 )
 from ._external import ExternalReactions, parse_external_reactions
 from ._fcs import TRACKING_GAIN, DynamicComponent, stall_hysteresis
@@ -113,6 +120,12 @@ STATE_PROPERTIES = (
     "aero/h_b-cg-ft",
     "velocities/vt-fps",
     "velocities/mach",
+    "velocities/vc-fps",
+    "velocities/vc-kts",
+    "velocities/vg-fps",
+    "velocities/u-fps",
+    "velocities/v-fps",
+    "velocities/w-fps",
     "velocities/u-aero-fps",
     "velocities/v-aero-fps",
     "velocities/w-aero-fps",
@@ -189,7 +202,8 @@ class JSBSimInputs(eqx.Module):
     ``propulsion/engine[i]/n1``, ``n2`` (%) and ``thrust-lbs`` (lbf); each piston engine's
     ``thrust-lbs``, ``engine-rpm``, ``propeller-rpm``, ``power-hp``, ``map-inhg`` … (the
     names of ``jaxaero.jsbsim._piston.PUBLISHED``); engine 0 without ``[0]``), JSBSim's
-    units. ``throttle``: ``fcs/throttle-cmd-norm`` (engine 0's)."""
+    units; ``aero`` also holds the pilot's ``accelerations/n-pilot-[xyz]-norm`` where the
+    file reads them. ``throttle``: ``fcs/throttle-cmd-norm`` (engine 0's)."""
 
     commands: dict
     fcs: dict
@@ -306,7 +320,36 @@ class JSBSimModel(AbstractModel):
     the FCS at rest for the trial inputs, and its ``result.state`` has the FCS at rest for
     the trimmed inputs (`trim_state`). Where a
     loop of properties runs through filters (``rest_loop`` names it), there is no
-    one-pass rest: the states start at 0 and `fcs_at_rest` and trim are refused.
+    one-pass rest: the states start at 0 and `fcs_at_rest` and trim are refused. The f16's
+    g-loop is such a loop (the pilot's load factor, a pid with a proportional path, the
+    elevator's kinematic, the forces); its states are then set from JSBSim's own component
+    values after JSBSim's trim (`fcs_from_values`, ``fcs_value_properties``: a kinematic at
+    its value, a pid's integral its value less ``kp`` times its input) rather than solved
+    here: a rest of those states for given commands and flight state need not exist (the
+    pids' integrals rest only where their input is 0, which the flight state, not the FCS,
+    decides), and JSBSim's trim is the start JSBSim itself flies from. A kinematic follows
+    its input from its own state; JSBSim's ``FGKinemat`` instead restarts each frame from
+    the present value of its first ``<output>`` property, which matters only where another
+    component writes that property too (the f16's ``fcs/yaw-load-pid`` writes
+    ``fcs/rudder-pos-norm``, the rudder kinematic's output: JSBSim's rudder then follows
+    the pid plus one frame's traverse step, a dt-dependent value; not modelled here, see
+    ``benchmarks/README.md``, jsbsim_flights).
+
+    **Auxiliary properties** (``FGAuxiliary``, ``FGPropagate``). ``velocities/vc-kts``,
+    ``vc-fps``: the calibrated airspeed from the compressible pitot formula
+    (``jaxaero.jsbsim._auxiliary.calibrated_airspeed_fps``: the impact pressure of the
+    Mach and static pressure, isentropic or Rayleigh's above Mach 1, read back at the
+    standard sea level); ``velocities/vg-fps``: the horizontal speed over the ground;
+    ``velocities/u-fps``, ``v-fps``, ``w-fps``: the Earth-relative velocity in body axes
+    (JSBSim's ``FGPropagate`` UVW; ``u-aero-fps`` … are the air-relative ones).
+    ``accelerations/n-pilot-x-norm``, ``-y-``, ``-z-``: the specific force at the
+    ``EYEPOINT`` (``<metrics>``; default the structural origin) over standard gravity,
+    ``(F/m + ω̇ × r + ω × (ω × r))/g₀`` in body axes with the inertial body rate ω (about
+    −1 for ``n_z`` in level flight). These are this evaluation's: the forces and moments
+    are evaluated first, then the load factors, then the FCS values and rates that read
+    them (JSBSim uses last frame's accelerations); forces or moments that read them with
+    no FCS state between (an algebraic loop) are refused at `load`. ``JSBSimInputs.aero``
+    reports them.
 
     **Stall hysteresis.** ``aero/stall-hyst-norm`` (JSBSim's ``FGAerodynamics`` latch: 1
     once α exceeds ``<hysteresis_limits>``' ``max``, 0 once it drops below ``min``,
@@ -373,6 +416,7 @@ class JSBSimModel(AbstractModel):
     rest_loop: str = eqx.field(static=True, default="")
     forces_read_rates: tuple = eqx.field(static=True, default=(False, False))
     external: ExternalReactions | None = None
+    eyepoint_ft: jnp.ndarray | None = None  # body axes from the c.g.; where the file reads
     norm_gain: float = 1.0
     max_sideslip: float = 1.3962634015954636  # 80°
     min_airspeed: float = 1.0
@@ -421,7 +465,16 @@ class JSBSimModel(AbstractModel):
             alpha, beta, qbar, vt, ctx.mach,
             m["metrics/Sw-sqft"], m["metrics/bw-ft"], m["metrics/cbarw-ft"],
         )  # fmt: skip
+        v_k_b = rmatvec3(dcm_o_b, ctx.wind.velocity_o) / FT  # Earth-relative, ft/s
+        v_k_o = ctx.wind.velocity_o / FT
+        vc = calibrated_airspeed_fps(ctx.mach, ctx.air.pressure / (LBF / FT**2))
         props.update({
+            "velocities/vc-fps": vc,
+            "velocities/vc-kts": vc * FPS_TO_KTS,
+            "velocities/vg-fps": jnp.sqrt(v_k_o[0] ** 2 + v_k_o[1] ** 2),
+            "velocities/u-fps": v_k_b[0],
+            "velocities/v-fps": v_k_b[1],
+            "velocities/w-fps": v_k_b[2],
             "aero/h_b-cg-ft": h / m["metrics/bw-ft"],
             "aero/h_b-mac-ft": (h - matvec3(dcm_o_b, rp)[2]) / m["metrics/bw-ft"],
             "velocities/p-aero-rad_sec": rates_a[0],
@@ -590,6 +643,13 @@ class JSBSimModel(AbstractModel):
         if self.external is not None:
             moment = moment + self.external.force_moment(env, dcm_b_o, dcm_b_a)[1]
         moment_b = moment * (LBF * FT)
+        if self.eyepoint_ft is not None:  # the pilot's load factors, from these F and M
+            omega_dot = rotational_acceleration(self.aircraft, state.body_rates, moment_b)
+            specific = force_b / self.aircraft.mass / FT
+            loads = pilot_load_factors(
+                specific, state.body_rates, omega_dot, self.eyepoint_ft, G_FT
+            )
+            env.values.update(loads)
         fcs = {k: env.get(k) for k in aero.fcs}
         extra = {}
         if self.dynamic and rest == "all":
@@ -600,7 +660,7 @@ class JSBSimModel(AbstractModel):
             extra["engines"] = {e.prefix: e.rest_state(env) for e in engines}
         elif engines:
             extra["engines"] = {e.prefix: e.derivative(given[e.key], env) for e in engines}
-        computed = ("aero/cl-squared", *RATE_PROPERTIES)
+        computed = ("aero/cl-squared", *RATE_PROPERTIES, *PILOT_PROPERTIES)
         published = [e.function(n) for e in engines for n in e.published]
         applied = JSBSimInputs(
             commands,
@@ -681,6 +741,37 @@ class JSBSimModel(AbstractModel):
         out.update({f"moments/{a}-prop-lbsft": moment[i] for i, a in enumerate("lmn")})
         return out
 
+    def flight_properties(self, state: SixDofState, wind=None, t=0.0) -> dict:
+        """JSBSim's flight-state properties (``STATE_PROPERTIES``, `state_properties`: its
+        names and units, e.g. ``velocities/vc-kts``, ``velocities/u-fps``), without forces
+        (to check them along a JSBSim flight).
+
+        **Arguments:**
+
+        - ``state``: a ``SixDofState`` of this model.
+        - ``wind``: the wind field (default calm air): ``u-fps`` … are Earth-relative,
+          ``u-aero-fps`` … air-relative.
+        - ``t``: the time (s), for a time-dependent wind.
+
+        **Returns:** a dict property -> value.
+        """
+        wind = Calm() if wind is None else wind
+        dcm_o_abar = dcm_from_quat_normalized(state.q_o_abar)
+        dcm_b_o = matmul3_nt(dcm_b_abar(state.alpha, state.beta), dcm_o_abar)
+        q_o_b = quat_mul(quat_mul(state.q_o_abar, quat_z(-state.beta)), quat_y(state.alpha))
+
+        def force_fn(ctx):
+            omega_eb_b = state.body_rates - matvec3(dcm_b_o, ctx.earth_rate_o)
+            rates_a = aerodynamic_rates(omega_eb_b, dcm_b_o, ctx.wind.rotation_o)
+            props = self.state_properties(
+                state.alpha, state.beta, ctx, rates_a, omega_eb_b, dcm_b_o.T, q_o_b,
+                state.body_rates,
+            )  # fmt: skip
+            return jnp.zeros(3, state.airspeed.dtype), props
+
+        pos, v = state.position, state.airspeed
+        return translational(self, t, pos, v, dcm_o_abar, force_fn, wind, rotation=True).aux
+
     def external_properties(self, state: SixDofState, inputs=None) -> dict:
         """The ``<external_reactions>`` at ``state`` (calm air: the wind axes of its α, β)
         and ``inputs`` (a dict with the magnitudes ``external_reactions/<name>/magnitude``
@@ -698,6 +789,47 @@ class JSBSimModel(AbstractModel):
         out = {f"forces/fb{a}-external-lbs": force[i] for i, a in enumerate("xyz")}
         out.update({f"moments/{a}-external-lbsft": moment[i] for i, a in enumerate("lmn")})
         return out
+
+    @property
+    def fcs_value_properties(self) -> tuple:
+        """What `fcs_from_values` reads: each FCS state's component (its property) and the
+        properties its input and coefficients read, sorted."""
+        names = set()
+        for k, c in self.dynamic:
+            names.add(k)
+            names.update(p.name for p in c.reads())
+        return tuple(sorted(names))
+
+    def fcs_from_values(self, state: SixDofState, values: dict) -> SixDofState:
+        """``state`` with its FCS states set from the components' values, e.g. JSBSim's
+        after its trim, where the FCS has no one-pass rest (``rest_loop``; see `JSBSimModel`).
+        ``values``: property -> value for every name of `fcs_value_properties` (JSBSim's
+        ``fdm[name]``). Each state is the one whose value is the given one with the given
+        input, in steady motion (``DynamicComponent.state_from_value``: a kinematic or an
+        actuator at its value, a pid's integral its value less ``kp`` times its input, its
+        derivative term 0); the other parts of ``state`` are kept.
+
+        **Arguments:**
+
+        - ``state``: a ``SixDofState`` of this model (its ``engine["fcs"]`` replaced).
+        - ``values``: a dict property -> value with every name of `fcs_value_properties`;
+          a missing one is refused by name, a lead-lag or second-order filter (whose state
+          is not its value) by its element.
+
+        **Returns:** the state with the FCS states set.
+        """
+        if not self.dynamic:
+            return state
+        missing = sorted(set(self.fcs_value_properties) - set(values))
+        if missing:
+            raise ValueError(
+                f"{self.file!r}: fcs_from_values needs the values of {', '.join(missing)} "
+                "(fcs_value_properties lists them)."
+            )
+        env = Environment({k: jnp.asarray(v) for k, v in values.items()}, {})
+        dtype = state.airspeed.dtype
+        fcs = {k: jnp.asarray(c.state_from_value(values[k], env), dtype) for k, c in self.dynamic}
+        return dataclasses.replace(state, engine={**state.engine, "fcs": fcs})
 
     def _engines_at_rest(self, state, controls, wind, t) -> SixDofState:
         if not self.engines:
@@ -913,17 +1045,24 @@ def load(
       define (a component's name and ``<output>``s, a ``<function>``, a ``<property>``) that
       the rest of the aircraft reads becomes an input of the model, default its
       ``<property value=...>`` or 0, settable through ``controls`` like the pilot commands:
-      an autopilot left out is an autopilot that is off (its outputs 0). E.g. the c172x
+      an autopilot left out is an autopilot that is off (its outputs 0). The f16 flies with
+      ``exclude_systems=("pushback", "hook")`` (its ground pushback and arresting hook,
+      whose systems read ground-reaction properties). E.g. the c172x
       flies with ``exclude_systems=("Navigation", "Fuel content in volume",
       "GNCUtilities", "Autopilot", "c172ap")``, its autopilot's ``ap/elevator_cmd``,
       ``ap/aileron_cmd`` and ``ap/roll-cmd-norm-output`` inputs at 0 (JSBSim's values with
       its autopilot off, its default).
 
-    Read: metrics, mass balance (empty weight, c.g., inertia with products, point masses,
-    tanks at their contents), aerodynamics (every axis, the function operators of
-    ``SUPPORTED_OPERATORS``; ``aero/cl-squared`` from the current lift, refused as an
-    algebraic loop where the lift axes read it, see `JSBSimModel`; ``aero/stall-hyst-norm``
-    of ``<hysteresis_limits>``, a state, see `JSBSimModel`) and the FCS components
+    Read: metrics (with the ``EYEPOINT``), mass balance (empty weight, c.g., inertia with
+    products, point masses, tanks at their contents), aerodynamics (every axis, the
+    function operators of ``SUPPORTED_OPERATORS``; ``aero/cl-squared`` from the current
+    lift, refused as an algebraic loop where the lift axes read it, see `JSBSimModel`;
+    ``aero/stall-hyst-norm`` of ``<hysteresis_limits>``, a state, see `JSBSimModel`), the
+    auxiliary properties
+    ``velocities/vc-kts``, ``vg-fps``, ``u-fps``, ``v-fps`` and the pilot's
+    ``accelerations/n-pilot-[xyz]-norm`` (this evaluation's; refused as an algebraic loop
+    where the forces or moments read them with no FCS state between, see `JSBSimModel`)
+    and the FCS components
     of ``SUPPORTED_COMPONENTS``: static ones, and in continuous time with their states in
     the model's state, ``lag_filter``, ``lead_lag_filter``, ``washout_filter``,
     ``second_order_filter``, ``integrator`` (with ``<trigger>``), ``pid`` (``kd`` on
@@ -996,6 +1135,7 @@ def load(
     definitions.update(aliases)
     available = set(STATE_PROPERTIES) | set(inputs) | set(metrics_properties(p))
     available.add("aero/cl-squared")
+    available |= set(PILOT_PROPERTIES)
     if alphadot != "refuse":
         available |= set(RATE_PROPERTIES)
 
@@ -1040,6 +1180,10 @@ def load(
         raise _lift_loop(lift, definitions, given_state)
     if not rest_loop and read_path(lift, definitions, at_rest, {"aero/cl-squared"})[1]:
         rest_loop = str(_lift_loop(lift, definitions, at_rest)).split(": reads")[0]
+    # The pilot's load factors come from this evaluation's forces and moments, which must
+    # not read them (with the states given: an algebraic loop; at rest: no one-pass rest).
+    rest_loop = _pilot_loads_loop(aero, engine_definitions, definitions, given_state, at_rest,
+                                  rest_loop)  # fmt: skip
     # Which pass order α̇, β̇ take: exact in one pass where no force reads them.
     all_forces = [f for g in (*aero.forces, *aero.forces_at_cg) for f in g]
     forces = {str(i): f for i, f in enumerate(all_forces)}
@@ -1075,6 +1219,11 @@ def load(
         rest_loop=rest_loop,
         forces_read_rates=forces_read_rates,
         external=external,
+        eyepoint_ft=(
+            jnp.asarray(structural_to_body(p.metrics["EYEPOINT"], cg))
+            if any(k in reads for k in PILOT_PROPERTIES)
+            else None
+        ),
     )
 
 
@@ -1091,6 +1240,35 @@ def _stall_hysteresis(p: Parsed, aero) -> None:
     else:
         where = p.hysteresis[2] if p.hysteresis is not None else f"{p.file!r}, <aerodynamics>"
         p.fcs_functions[name] = Function(name, Value(jnp.asarray(0.0)), where)
+
+
+def _pilot_loads_loop(aero, engines: dict, definitions: dict, given_state, at_rest, rest_loop):
+    """Refuse forces or moments that read ``accelerations/n-pilot-*`` with the FCS states
+    given (an algebraic loop); where they read them at rest only, the ``rest_loop``
+    (no one-pass rest). Returns ``rest_loop``."""
+    groups = (*aero.forces, *aero.forces_at_cg, *aero.moments)
+    roots = {str(i): f for i, f in enumerate(f for g in groups for f in g)}
+    roots.update(engines)
+    if aero.rp_shift is not None:
+        roots["rp_shift"] = aero.rp_shift
+    targets = set(PILOT_PROPERTIES)
+    _, path = read_path(roots, definitions, given_state, targets)
+    if path:
+        via = "".join(f" through {prop.name!r}" for prop in path[:-1])
+        raise ValueError(
+            f"{path[-1].where}: reads {path[-1].name!r}, which the aircraft's forces or "
+            f"moments depend on{via} with no FCS state between: an algebraic loop (the load "
+            "factor from the forces themselves; JSBSim uses last frame's accelerations), "
+            "which jaxaero.jsbsim refuses."
+        )
+    _, path = read_path(roots, definitions, at_rest, targets)
+    if path and not rest_loop:
+        via = "".join(f" through {prop.name!r}" for prop in path[:-1])
+        rest_loop = (
+            f"{path[-1].where} (its {path[-1].name!r}, which the forces or moments read at "
+            f"rest{via})"
+        )
+    return rest_loop
 
 
 def _lift_loop(lift: dict, definitions: dict, reads) -> ValueError:

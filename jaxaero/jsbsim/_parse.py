@@ -64,7 +64,7 @@ class Parsed:
 
     file: str
     name: str
-    metrics: dict  # name -> value (ft, ft², rad) and "AERORP" (in)
+    metrics: dict  # name -> value (ft, ft², rad) and "AERORP", "EYEPOINT" (in)
     empty_weight: float  # lbs
     empty_cg: tuple  # in, structural frame
     empty_inertia: np.ndarray  # slug ft², about the empty c.g., body axes
@@ -153,9 +153,10 @@ def _metrics(node: Node | None, file: str) -> dict:
     ):
         out[key] = value_in(node, tag, unit, 0.0)
     out["AERORP"] = (0.0, 0.0, 0.0)
+    out["EYEPOINT"] = (0.0, 0.0, 0.0)  # FGAircraft's default: the structural origin
     for loc in node.findall("location"):
-        if loc.attrib.get("name") == "AERORP":
-            out["AERORP"] = triplet(loc, "IN")
+        if loc.attrib.get("name") in ("AERORP", "EYEPOINT"):
+            out[loc.attrib["name"]] = triplet(loc, "IN")
     return out
 
 
