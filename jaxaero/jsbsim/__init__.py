@@ -43,11 +43,11 @@ from ._fcs import DynamicComponent as DynamicComponent
 from ._functions import SUPPORTED_OPERATORS as SUPPORTED_OPERATORS
 from ._functions import UNSUPPORTED_OPERATORS as UNSUPPORTED_OPERATORS
 from ._initial import read_reset as read_reset
+from ._load import load as load
 from ._model import PILOT_COMMANDS as PILOT_COMMANDS
 from ._model import STATE_PROPERTIES as STATE_PROPERTIES
 from ._model import JSBSimInputs as JSBSimInputs
 from ._model import JSBSimModel as JSBSimModel
-from ._model import load as load
 from ._propulsion import SUPPORTED_ENGINES as SUPPORTED_ENGINES
 from ._propulsion import SUPPORTED_THRUSTERS as SUPPORTED_THRUSTERS
 from ._propulsion import UNSUPPORTED_ENGINES as UNSUPPORTED_ENGINES
