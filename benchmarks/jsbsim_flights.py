@@ -19,12 +19,16 @@ JSBSim's rudder follows the pid plus one frame's traverse step, not the yaw-sche
 import argparse
 import sys
 import time
+from pathlib import Path
 
 import _harness as h
-import _jsbsim_flights as fl
 import numpy as np
 
 import jaxaero as ja
+
+# The flight pieces, shared with tests/test_jsbsim_flights.py (its 3-s version).
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+import jsbsim_flight_case as fl  # noqa: E402
 
 
 def parse_args(argv=None):

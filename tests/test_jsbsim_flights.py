@@ -37,194 +37,66 @@ command is not 0, where jaxaero's kinematic follows its input (with the rudder d
 30-s benchmark's f16 is off by 2.5 times JSBSim's gap in β and r).
 """
 
-import dataclasses
-
-import jax.numpy as jnp
 import numpy as np
 import pytest
 
 import jaxaero as ja
 
-jsbsim = pytest.importorskip("jsbsim")
+pytest.importorskip("jsbsim")
 
-FT = 0.3048
-R_EARTH = 6378137.0  # m: position differences as metres (the same formula on both sides)
-C172X_AUTOPILOT = ("Navigation", "Fuel content in volume", "GNCUtilities", "Autopilot", "c172ap")
-DURATION, SAMPLE = 3.0, 0.25
+from jsbsim_flight_case import (  # noqa: E402  (tests/: shared with benchmarks/jsbsim_flights.py)
+    C172X_AUTOPILOT,
+    SIGNALS,
+    Case,
+    compare,
+    fly_jaxaero,
+    fly_jsbsim,
+    metric,
+    schedule,
+    start_state,
+)
+
+DURATION, SAMPLE, RAMP = 3.0, 0.25, 0.04  # s
 K = 1.0
+RTOL = 1e-9
 TRACKING_GAIN = 1e4  # 1/s: the actuators' hysteresis followed 0.1 ms behind (docstring)
-SIGNALS = ("north", "east", "altitude", "airspeed", "alpha", "beta", "phi", "theta", "psi",
-           "p", "q", "r")  # fmt: skip
-FLOORS = np.array([1e-3, 1e-3, 1e-3, 1e-5] + [1e-6] * 8)
-_STATE = (
-    "position/geod-alt-ft", "position/lat-geod-rad", "position/long-gc-rad", "velocities/vt-fps",
-    "aero/alpha-rad", "aero/beta-rad", "attitude/theta-rad", "attitude/phi-rad",
-    "attitude/psi-rad", "velocities/pi-rad_sec", "velocities/qi-rad_sec", "velocities/ri-rad_sec",
-)  # fmt: skip
-COMMANDS = ("fcs/elevator-cmd-norm", "fcs/pitch-trim-cmd-norm", "fcs/aileron-cmd-norm",
-            "fcs/rudder-cmd-norm", "fcs/throttle-cmd-norm")  # fmt: skip
 
 
-def schedule(duration, amplitudes, ramp):
-    """Breakpoints and command offsets: a 3-2-1-1 on the elevator from 1/30 of the flight
-    (units of 1/30), an aileron doublet from 10/30 and a rudder doublet from 16/30 (halves
-    of 1.5/30), each level reached by a ramp of ``ramp`` s."""
-    u = duration / 30.0
-    edges = {
-        "fcs/elevator-cmd-norm": [(1 * u, 1), (4 * u, -1), (6 * u, 1), (7 * u, -1), (8 * u, 0)],
-        "fcs/aileron-cmd-norm": [(10 * u, 1), (11.5 * u, -1), (13 * u, 0)],
-        "fcs/rudder-cmd-norm": [(16 * u, 1), (17.5 * u, -1), (19 * u, 0)],
-    }
-    points = {name: [(0.0, 0.0)] for name in edges}
-    for name, steps in edges.items():
-        level = 0.0
-        for t, new in steps:
-            points[name] += [(t, level), (t + ramp, amplitudes[name] * new)]
-            level = amplitudes[name] * new
-        points[name].append((duration, level))
-    times = np.unique(np.concatenate([[p[0] for p in pts] for pts in points.values()]))
-    offsets = {
-        name: np.interp(times, [p[0] for p in pts], [p[1] for p in pts])
-        for name, pts in points.items()
-    }
-    return times, offsets
+def _flights(case, model, duration, max_steps=16384):
+    """JSBSim at 120 and 1 200 Hz and jaxaero from JSBSim's 1 200 Hz start, through the
+    schedule: the three sample arrays with positions in metres."""
+    ic = {"ic/h-sl-ft": case.altitude_ft, "ic/vt-kts": case.airspeed_kt, "ic/gamma-deg": 0.0}
+    times, offsets = schedule(duration, case.amplitudes, RAMP)
+    runs = {rate: fly_jsbsim(case, model, rate, ic, {}, times, offsets, duration, SAMPLE)
+            for rate in (120, 1200)}  # fmt: skip
+    start, trim, fine = runs[1200]
+    y0 = start_state(model, start, trim)
+    ours = fly_jaxaero(model, y0, trim, times, offsets, duration, SAMPLE, RTOL, max_steps)
+    lat0, lon0 = start["position/lat-geod-rad"], start["position/long-gc-rad"]
+    return {k: metric(v, lat0, lon0) for k, v in
+            (("ours", ours), ("fine", fine), ("coarse", runs[120][2]))}  # fmt: skip
 
 
-def _fdm(name, rate):
-    fdm = jsbsim.FGFDMExec(jsbsim.get_default_root_dir())
-    fdm.set_debug_level(0)
-    fdm.set_dt(1.0 / rate)
-    assert fdm.load_model(name)
-    return fdm
+def _check(flights):
+    error, _, bound = compare(flights["ours"], flights["fine"], flights["coarse"], K)
+    table = dict(zip(SIGNALS, zip(error, bound, strict=True), strict=True))
+    assert np.all(error <= bound), table
 
 
-def _row(fdm):
-    lat, lon = fdm["position/lat-geod-rad"], fdm["position/long-gc-rad"]
-    return [lat, lon, fdm["position/geod-alt-ft"] * FT, fdm["velocities/vt-fps"] * FT,
-            fdm["aero/alpha-rad"], fdm["aero/beta-rad"], fdm["attitude/phi-rad"],
-            fdm["attitude/theta-rad"], fdm["attitude/psi-rad"], fdm["velocities/pi-rad_sec"],
-            fdm["velocities/qi-rad_sec"], fdm["velocities/ri-rad_sec"]]  # fmt: skip
-
-
-def fly_jsbsim(name, ic, rate, times, offsets, engines, extra=(), duration=DURATION):
-    """JSBSim trimmed at ``ic`` then flown through the schedule: the start (state,
-    commands, engine states, the properties ``extra``) and the samples (``_row``) every
-    ``SAMPLE`` s."""
-    fdm = _fdm(name, rate)
-    for k, v in ic.items():
-        fdm[k] = v
-    fdm["propulsion/set-running"] = -1
-    fdm["propulsion/fuel_freeze"] = 1
-    assert fdm.run_ic()
-    fdm["simulation/do_simple_trim"] = 0
-    fdm.run()  # one frame at the trim (as tests/test_jsbsim_piston.py)
-    start = {n: fdm[n] for n in _STATE + engines + tuple(extra)}
-    trim = {n: fdm[n] for n in COMMANDS}
-    rows, every = [], int(round(SAMPLE * rate))
-    for i in range(1, int(round(duration * rate)) + 1):
-        t = i / rate
-        for k, d in offsets.items():
-            fdm[k] = trim[k] + np.interp(t, times, d)
-        fdm.run()
-        if i % every == 0:
-            rows.append(_row(fdm))
-    return start, trim, np.array(rows)
-
-
-def metric(rows, lat0, lon0):
-    """Samples with latitude/longitude as north/east metres from (lat0, lon0)."""
-    out = np.array(rows, dtype=float)
-    out[:, 0] = (out[:, 0] - lat0) * R_EARTH
-    out[:, 1] = (out[:, 1] - lon0) * R_EARTH * np.cos(lat0)
-    return out
-
-
-def start_state(model, start, trim):
-    """jaxaero's state at JSBSim's start: flight state, FCS at rest for the commands (where
-    it has no one-pass rest, ``model.rest_loop``: its states from JSBSim's component values,
-    ``fcs_from_values``), the engines' states copied (a piston's RPM and manifold pressure,
-    a turbine's N1 and N2)."""
-    ic = {
-        "ic/geod-alt-ft": start["position/geod-alt-ft"],
-        "ic/lat-geod-rad": start["position/lat-geod-rad"],
-        "ic/long-gc-rad": start["position/long-gc-rad"],
-        "ic/vt-fps": start["velocities/vt-fps"],
-        "ic/alpha-rad": start["aero/alpha-rad"],
-        "ic/beta-rad": start["aero/beta-rad"],
-        "ic/theta-rad": start["attitude/theta-rad"],
-        "ic/phi-rad": start["attitude/phi-rad"],
-        "ic/psi-true-rad": start["attitude/psi-rad"],
-    }
-    commands = {k: v for k, v in trim.items() if k in model.input_names}
-    y0 = model.initial_state_from_jsbsim(ic, controls=commands)
-    if model.rest_loop:
-        y0 = model.fcs_from_values(y0, start)
-    omega = jnp.asarray([start[f"velocities/{a}i-rad_sec"] for a in "pqr"])
-    y0 = dataclasses.replace(y0, body_rates=omega)
-    engines = {e.prefix: jnp.asarray([start[n] for n in _engine_names(e)]) for e in model.engines}
-    if engines:
-        y0 = dataclasses.replace(y0, engine={**y0.engine, "engines": engines})
-    return y0, commands
-
-
-def _engine_names(engine):
-    pair = ("propeller-rpm", "map-pa") if hasattr(engine, "propeller") else ("n1", "n2")
-    return tuple(f"{engine.prefix}/{q}" for q in pair)
-
-
-def fly_jaxaero(model, y0, commands, times, offsets, duration=DURATION, **options):
-    values = {k: jnp.asarray(commands.get(k, 0.0) + d) for k, d in offsets.items()}
-    values.update({k: jnp.asarray(v) for k, v in commands.items() if k not in offsets})
-    ts = np.arange(1, int(round(duration / SAMPLE)) + 1) * SAMPLE
-    traj = ja.simulate(model, y0, t1=duration, ts=ts, controls=ja.controls.Schedule(times, values),
-                       rtol=1e-9, atol=1e-9, **options)  # fmt: skip
-    assert bool(traj.success)
-    yaw, pitch, roll = (np.asarray(traj.euler[:, i]) for i in range(3))
-    rates = np.asarray(traj.body_rates)
-    return np.stack([np.asarray(traj.latitude), np.asarray(traj.longitude),
-                     np.asarray(traj.altitude), np.asarray(traj.airspeed),
-                     np.asarray(traj.alpha), np.asarray(traj.beta), roll, pitch, yaw,
-                     rates[:, 0], rates[:, 1], rates[:, 2]], axis=1)  # fmt: skip
-
-
-def compare(ours, fine, coarse):
-    """Per signal: the error against 1 200 Hz (angles φ, θ, ψ wrapped to ±π), the bound
-    ``K |120 − 1 200| + floor``."""
-    difference = ours - fine
-    difference[:, 6:9] = np.angle(np.exp(1j * difference[:, 6:9]))
-    error = np.abs(difference).max(axis=0)
-    bound = K * np.abs(coarse - fine).max(axis=0) + FLOORS
-    return error, bound
-
-
-AMPLITUDES = {"fcs/elevator-cmd-norm": 0.1, "fcs/aileron-cmd-norm": 0.2,
-              "fcs/rudder-cmd-norm": 0.2}  # fmt: skip
+C172X = Case("c172x", 3000.0, 100.0, (0.1, 0.2, 0.2), dict(exclude_systems=C172X_AUTOPILOT))
 
 
 @pytest.fixture(scope="module")
 def c172x(quiet):
-    model = ja.jsbsim.load(
-        "c172x", earth=ja.WGS84(), exclude_systems=C172X_AUTOPILOT, tracking_gain=TRACKING_GAIN
-    )
-    ic = {"ic/h-sl-ft": 3000.0, "ic/vt-kts": 100.0, "ic/gamma-deg": 0.0}
-    engines = ("propulsion/engine/propeller-rpm", "propulsion/engine/map-pa")
-    times, offsets = schedule(DURATION, AMPLITUDES, ramp=0.04)
-    runs = {rate: fly_jsbsim("c172x", ic, rate, times, offsets, engines) for rate in (120, 1200)}
-    start, trim, fine = runs[1200]
-    y0, commands = start_state(model, start, trim)
-    ours = fly_jaxaero(model, y0, commands, times, offsets)
-    lat0, lon0 = start["position/lat-geod-rad"], start["position/long-gc-rad"]
-    return {k: metric(v, lat0, lon0) for k, v in
-            (("ours", ours), ("fine", fine), ("coarse", runs[120][2]))}  # fmt: skip
+    model = ja.jsbsim.load("c172x", earth=ja.WGS84(), tracking_gain=TRACKING_GAIN, **C172X.load)
+    return _flights(C172X, model, DURATION)
 
 
 @pytest.mark.slow  # the c172x's flight compiles: over 10 s (README)
 def test_c172x_flies_as_jsbsim(c172x):
     """Every signal within ``K |120 − 1 200 Hz| + floor`` of JSBSim's 1 200 Hz flight (module
     docstring); the inputs moved the aircraft (α, roll and yaw rates away from the trim)."""
-    error, bound = compare(c172x["ours"], c172x["fine"], c172x["coarse"])
-    table = dict(zip(SIGNALS, zip(error, bound, strict=True), strict=True))
-    assert np.all(error <= bound), table
+    _check(c172x)
     fine = c172x["fine"]
     assert np.ptp(fine[:, 4]) > 0.01 and np.ptp(fine[:, 9]) > 0.05 and np.ptp(fine[:, 11]) > 0.02
 
@@ -237,33 +109,15 @@ F16_TRACKING_GAIN = 1e3  # 1/s: the kinematics 1 ms behind (module docstring)
 #: the f16's yaw-load-pid writes too (``fcs/rudder-pos-norm``), so that JSBSim's rudder
 #: follows the pid rather than the yaw-scheduler while the pilot's rudder command is not 0
 #: (a per-frame step: see the module docstring); jaxaero's kinematic follows its input.
-F16_AMPLITUDES = {"fcs/elevator-cmd-norm": 0.05, "fcs/aileron-cmd-norm": 0.1,
-                  "fcs/rudder-cmd-norm": 0.0}  # fmt: skip
+F16 = Case("f16", 10000.0, 400.0, (0.05, 0.1, 0.0), dict(exclude_systems=("pushback", "hook")))
 
 
 @pytest.fixture(scope="module")
 def f16(quiet):
-    model = ja.jsbsim.load(
-        "f16", earth=ja.WGS84(), exclude_systems=("pushback", "hook"),
-        tracking_gain=F16_TRACKING_GAIN,
-    )  # fmt: skip
+    model = ja.jsbsim.load("f16", earth=ja.WGS84(), tracking_gain=F16_TRACKING_GAIN, **F16.load)
     assert model.rest_loop  # the g-loop through a kinematic: the FCS states from JSBSim
-    ic = {"ic/h-sl-ft": 10000.0, "ic/vt-kts": 400.0, "ic/gamma-deg": 0.0}
-    engines = tuple(n for e in model.engines for n in _engine_names(e))
-    times, offsets = schedule(F16_DURATION, F16_AMPLITUDES, ramp=0.04)
-    runs = {
-        rate: fly_jsbsim(
-            "f16", ic, rate, times, offsets, engines, model.fcs_value_properties, F16_DURATION
-        )  # fmt: skip
-        for rate in (120, 1200)
-    }
-    start, trim, fine = runs[1200]
-    y0, commands = start_state(model, start, trim)
     max_steps = int(F16_DURATION * F16_TRACKING_GAIN) + 16384  # steps of about 3/k at most
-    ours = fly_jaxaero(model, y0, commands, times, offsets, F16_DURATION, max_steps=max_steps)
-    lat0, lon0 = start["position/lat-geod-rad"], start["position/long-gc-rad"]
-    return {k: metric(v, lat0, lon0) for k, v in
-            (("ours", ours), ("fine", fine), ("coarse", runs[120][2]))}  # fmt: skip
+    return _flights(F16, model, F16_DURATION, max_steps)
 
 
 @pytest.mark.slow  # the f16's flight compiles: over 10 s (README)
@@ -274,8 +128,6 @@ def test_f16_flies_as_jsbsim(f16):
     (``fcs_from_values``: the g-loop has no one-pass rest), 2 s through the elevator 3-2-1-1
     and the aileron doublet: every signal within ``K |120 − 1 200 Hz| + floor`` (K = 1, as
     the c172x); the inputs moved it."""
-    error, bound = compare(f16["ours"], f16["fine"], f16["coarse"])
-    table = dict(zip(SIGNALS, zip(error, bound, strict=True), strict=True))
-    assert np.all(error <= bound), table
+    _check(f16)
     fine = f16["fine"]
     assert np.ptp(fine[:, 4]) > 2e-3 and np.ptp(fine[:, 9]) > 0.02

@@ -1,7 +1,8 @@
-"""The pieces of ``jsbsim_flights.py``: an input schedule, JSBSim stepped through it at a
-given rate, jaxaero's flight from JSBSim's start through the same schedule, and the
-comparison against JSBSim's 1 200 Hz flight with a tolerance from its own 120-vs-1 200 Hz
-difference. (``tests/test_jsbsim_flights.py`` is the 3 s c172x version of the same.)
+"""The flights of ``benchmarks/jsbsim_flights.py`` and ``tests/test_jsbsim_flights.py``: an
+input schedule, JSBSim stepped through it at a given rate, jaxaero's flight from JSBSim's
+start through the same schedule, and the comparison against JSBSim's 1 200 Hz flight with
+a tolerance from its own 120-vs-1 200 Hz difference (the test flies the c172x 3 s and the
+f16 2 s, the benchmark 30 s).
 """
 
 import dataclasses
