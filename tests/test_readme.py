@@ -86,7 +86,7 @@ def _substituted(heading: str, code: str) -> str:
 
 
 def test_the_examples_are_found_and_the_substitutions_apply():
-    assert IDS[0] == "Ten lines" and len(set(IDS)) == len(IDS)
+    assert IDS[0] == "Ten lines"  # a section may hold several blocks: pytest numbers their ids
     assert {
         "A 6-DoF flight: trim, then fly",
         "Your own aircraft",
