@@ -57,6 +57,7 @@ from ._auxiliary import (
     PILOT_PROPERTIES,
     calibrated_airspeed_fps,
     pilot_load_factors,
+    pitot_total_pressure,
 )
 from ._external import ExternalReactions
 from ._fcs import DynamicComponent
@@ -393,7 +394,9 @@ class JSBSimModel(AbstractModel):
             "atmosphere/P-psf": ctx.air.pressure / (LBF / FT**2),
             "atmosphere/T-R": ctx.air.temperature * 1.8,
             "atmosphere/a-fps": ctx.air.speed_of_sound / FT,
-            "propulsion/pt-lbs_sqft": total_pressure(ctx.air.pressure, ctx.mach) / (LBF / FT**2),
+            "propulsion/pt-lbs_sqft": pitot_total_pressure(
+                ctx.mach, ctx.air.pressure / (LBF / FT**2)
+            ),
             "velocities/pi-rad_sec": omega_ib_b[0],
             "velocities/qi-rad_sec": omega_ib_b[1],
             "velocities/ri-rad_sec": omega_ib_b[2],
@@ -870,14 +873,3 @@ class JSBSimModel(AbstractModel):
         if self.dynamic or self.engines:
             state = self.fcs_at_rest(state, {} if controls is None else controls, wind)
         return state
-
-
-def total_pressure(pressure, mach):
-    """``propulsion/pt-lbs_sqft`` in the unit of ``pressure``: the pitot total pressure,
-    isentropic below Mach 1, Rayleigh's pitot formula above (``FGAuxiliary::
-    PitotTotalPressure``, γ = 1.4)."""
-    subsonic = pressure * (1.0 + 0.2 * mach**2) ** 3.5
-    m = jnp.maximum(mach, 1.0)
-    coeff = 1.2**3.5 * 6.0**2.5
-    supersonic = pressure * coeff * m**7 / (7.0 * m * m - 1.0) ** 2.5
-    return jnp.where(mach < 1.0, subsonic, supersonic)
