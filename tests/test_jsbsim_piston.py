@@ -18,8 +18,9 @@ are the shipped files, read by JSBSim and by jaxaero alike.
 - Trim: jaxaero's longitudinal trim (JSBSim's ``do_simple_trim`` mode) by Newton steps
   from JSBSim's own trim at 3 000 ft, 100 kt, against it.
 - Dynamic: a throttle step from JSBSim's trim, 3 s, against JSBSim at 120 and 1 200 Hz.
-- Bad input: a missing propeller file, a supercharger, a variable-pitch propeller: one line
-  naming file, element and line.
+- Bad input: a missing propeller file, a supercharger, a pitch range the wrong way round:
+  one line naming file, element and line (variable-pitch and constant-speed propellers:
+  ``tests/test_jsbsim_propeller_pitch.py``).
 """
 
 import dataclasses
@@ -289,12 +290,14 @@ def test_throttle_step_equals_jsbsim(jsbsim_trim, root, model):
 
 
 def test_shipped_piston_aircraft_load_or_are_refused_at_their_propeller():
-    """Fixed-pitch piston aircraft that load without propulsion load with it now; a
-    constant-speed propeller (the c182's) is refused at its file and line."""
+    """Fixed-pitch piston aircraft that load without propulsion load with it now, and so
+    does the c182 with its constant-speed propeller (tests/test_jsbsim_propeller_pitch.py);
+    the p51d's supercharger is refused at its file and line."""
     for name in ("paraglider", "wrightFlyer1903"):
         assert len(ja.jsbsim.load(name).engines) == 1, name
-    with pytest.raises(ValueError, match=r"prop_81in2v.xml', line \d+, <minpitch>: variable"):
-        ja.jsbsim.load("c182")
+    assert [e.size for e in ja.jsbsim.load("c182").engines] == [3]
+    with pytest.raises(ValueError, match=r"V-1650-7.xml', line \d+, <boostmanual>: supercharg"):
+        ja.jsbsim.load("p51d")
 
 
 THRUSTER = (
@@ -330,8 +333,8 @@ PROPELLER = (SHIPPED / "engine" / "prop_75in2f.xml").read_text()
         ({"eng": ENGINE}, "x", "thruster", "thruster file 'prop.xml' is missing"),
         ({"eng": ENGINE.replace("<maxhp>", "<numboostspeeds>1</numboostspeeds>\n<maxhp>"),
           "prop": PROPELLER}, "eng", "numboostspeeds", "superchargers"),
-        ({"eng": ENGINE, "prop": PROPELLER.replace("<maxpitch> 22", "<maxpitch> 30")}, "prop",
-         "minpitch", "variable-pitch and constant-speed propellers"),
+        ({"eng": ENGINE, "prop": PROPELLER.replace("<minpitch> 22", "<minpitch> 30")}, "prop",
+         "minpitch", "<minpitch> (30.0) must be below <maxpitch> (22.0)"),
         ({"eng": ENGINE.replace("<maxhp>", "<turbo>1</turbo>\n<maxhp>"), "prop": PROPELLER},
          "eng", "turbo", "<turbo> in a <piston_engine> is not supported yet"),
     ],

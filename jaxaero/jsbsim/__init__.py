@@ -9,12 +9,12 @@ state (``state.engine["fcs"]``), filters, integrators, PIDs (``kd`` on ``<pvdot>
 filtered derivative of the input), actuators and kinematic transitions
 (`SUPPORTED_COMPONENTS`; see `DynamicComponent`).
 Propulsion: turbine engines with direct thrusters, their spools as continuous states, and
-piston engines with fixed-pitch propellers, their propeller RPM and manifold pressure as
-continuous states (``state.engine["engines"]``; `SUPPORTED_ENGINES`,
-`SUPPORTED_THRUSTERS`). Not yet: other engines, variable-pitch propellers, superchargers,
-nozzles and rotors, sensors and the other components of `UNSUPPORTED_COMPONENTS`,
-ground reactions. Everything not supported is refused with the file, the element and its
-line.
+piston engines with fixed-pitch, variable-pitch and constant-speed propellers, their
+propeller RPM, manifold pressure and a governor's blade angle as continuous states
+(``state.engine["engines"]``; `SUPPORTED_ENGINES`, `SUPPORTED_THRUSTERS`). Not yet: other
+engines, feathering, superchargers, nozzles and rotors, sensors and the other components
+of `UNSUPPORTED_COMPONENTS`, ground reactions. Everything not supported is refused with
+the file, the element and its line.
 
 Example::
 

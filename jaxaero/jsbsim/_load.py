@@ -129,12 +129,13 @@ _STATEFUL = (DynamicComponent, Turbine, SpoolValue, Piston, PistonValue)
 def _engine_inputs(engines, definitions: dict, reads: dict, inputs: dict, aliases: dict):
     """Each engine's throttle command as an input (engine 0's is a pilot command already)
     and its position ``fcs/throttle-pos-norm[i]`` equal to it unless the FCS sets it
-    (``FGFCS::Run``); the same for the mixture where something reads its position."""
+    (``FGFCS::Run``); the same for the mixture, and for a propeller lever
+    (``fcs/advance-cmd-norm[i]``, ``Piston.commands``), where something reads its position."""
     for e in engines:
-        for what, default in (("throttle", 0.0), ("mixture", 1.0)):
+        for what, default in (("throttle", 0.0), ("mixture", 1.0), *e.commands):
             cmd = indexed(f"fcs/{what}-cmd-norm", e.index)
             pos = indexed(f"fcs/{what}-pos-norm", e.index)
-            if what == "mixture" and pos not in reads:
+            if what != "throttle" and pos not in reads:
                 continue
             if cmd not in definitions and cmd not in inputs:
                 inputs[cmd] = default
@@ -170,8 +171,9 @@ def load(
       use them are dropped; ``"refuse"``: a file that reads them is refused.
     - ``without_propulsion``: if true, the ``<engine>``s are not read and the aircraft
       flies with no thrust (its tanks still weigh their initial contents); default false:
-      turbine engines with direct thrusters and piston engines with fixed-pitch propellers
-      are modelled (see `JSBSimModel`), any other engine or thruster is refused.
+      turbine engines with direct thrusters and piston engines with fixed-pitch,
+      variable-pitch and constant-speed propellers are modelled (see `JSBSimModel`), any
+      other engine or thruster is refused.
     - ``tracking_gain`` (1/s, default ``TRACKING_GAIN`` = 100): the gain ``k`` with which
       rate-limited actuators, kinematic transitions and hysteresis follow their target in
       continuous time (``x' = clip(k (v - x), -rate, rate)``; JSBSim limits per frame).
@@ -228,11 +230,14 @@ def load(
     (``tsfc``, ``atsfc`` are read and unused; tanks keep their contents), no water
     injection (refused); ``piston_engine``s (``FGPiston``'s running engine: manifold
     pressure with its lag, air and fuel flow, ``bsfc`` or JSBSim's default, the
-    ``MIXTURE`` table, friction and pumping losses; no superchargers) with fixed-pitch
-    ``propeller``s (``C_THRUST``, ``C_POWER``, ``CT_MACH``, ``CP_MACH``, ``ct_factor``,
-    ``cp_factor``, ``gearratio``, ``ixx``, ``sense``, ``p_factor``), the propeller RPM and
-    manifold pressure as states. Turboprop, rocket and electric engines, variable-pitch
-    propellers, propellers on turbines, nozzles and rotors are refused
+    ``MIXTURE`` table, friction and pumping losses; no superchargers) with ``propeller``s
+    (``C_THRUST``, ``C_POWER`` of the advance ratio, and of the blade angle for variable
+    pitch, ``CT_MACH``, ``CP_MACH``, ``ct_factor``, ``cp_factor``, ``gearratio``, ``ixx``,
+    ``sense``, ``p_factor``; ``minpitch``, ``maxpitch``, and for constant speed ``minrpm``,
+    ``maxrpm``, ``constspeed``: the governor, its lever ``fcs/advance-cmd-norm[i]`` an
+    input), the propeller RPM, manifold pressure and a governor's blade angle as states.
+    Turboprop, rocket and electric engines, feathering (an FCS that sets
+    ``fcs/feather-pos-norm[i]``), propellers on turbines, nozzles and rotors are refused
     (``load(..., without_propulsion=True)`` flies such an
     aircraft without thrust). Ground reactions are not read: in flight only (a gear's
     ``gear/unit[i]/WOW``, ``gear/wow`` are 0). Everything else (sensors outside the

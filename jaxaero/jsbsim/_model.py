@@ -176,7 +176,8 @@ class JSBSimModel(AbstractModel):
     """A JSBSim aircraft flown on jaxaero's sequential 6-DoF equations (`load` builds it).
 
     **In flight only**: no ground reactions (contacts are not read). Propulsion: turbine
-    engines with direct thrusters, piston engines with fixed-pitch propellers (below);
+    engines with direct thrusters, piston engines with fixed-pitch, variable-pitch and
+    constant-speed propellers (below);
     other engines are refused, or every engine is ignored with
     ``load(..., without_propulsion=True)``. State:
     ``jaxaero.SixDofState``. Inputs: a dict keyed by JSBSim property names
@@ -290,24 +291,30 @@ class JSBSimModel(AbstractModel):
     given JSBSim properties. Trim: the unknowns include ``fcs/throttle-cmd-norm``, applied
     to every engine (`trim_inputs`), and ``result.state`` has the spools at rest.
 
-    **Piston engines.** Each ``<engine>`` with a ``piston_engine`` and a fixed-pitch
-    ``propeller`` (`Piston`, equations in ``jaxaero.jsbsim._piston``) runs from the start
+    **Piston engines.** Each ``<engine>`` with a ``piston_engine`` and a ``propeller``
+    (`Piston`, equations in ``jaxaero.jsbsim._piston``) runs from the start
     with both magnetos on (no start, stop or starvation). Its state is
-    ``state.engine["engines"][prefix] = (RPM_p, MAP)``: the propeller RPM, from engine minus
+    ``state.engine["engines"][prefix] = (RPM_p, MAP)``, with a constant-speed propeller
+    ``(RPM_p, MAP, β)`` (β the governor's blade angle, deg, JSBSim's
+    ``propulsion/engine[i]/blade-angle``, driven toward the RPM that the lever
+    ``fcs/advance-cmd-norm[i]``, an input, sets: ``FGPropeller``'s per-frame step as an
+    ODE): the propeller RPM, from engine minus
     propeller torque over the propeller's ``ixx`` (``FGPropeller::Calculate``'s per-frame
     step as an ODE), and the manifold pressure (Pa), following its target with the file's
     ``man-press-lag`` (``FGPiston::doMAP``'s per-frame lag as an ODE; JSBSim sets it at once
     where the lag is below its time step). The power is ``FGPiston``'s (air flow,
     mixture, friction and pumping losses); the propeller's thrust and power from its
-    ``C_THRUST``, ``C_POWER`` (and ``CT_MACH``, ``CP_MACH``) tables of the advance ratio;
+    ``C_THRUST``, ``C_POWER`` (and ``CT_MACH``, ``CP_MACH``) tables of the advance ratio
+    (and of the blade angle, variable pitch);
     the force acts along the thruster's axis at its location shifted by the P-factor, and
     the moment adds the engine's torque reaction and JSBSim's gyroscopic term. Inputs:
     ``fcs/throttle-cmd-norm[i]`` and ``fcs/mixture-cmd-norm[i]`` (default 1), setting
     ``fcs/throttle-pos-norm[i]``, ``fcs/mixture-pos-norm[i]`` unless the FCS does. At rest
     (`state_from`, `fcs_at_rest`, trim) the RPM balances engine and propeller power, as
-    JSBSim's ``GetSteadyState`` after ``propulsion/set-running``. Temperatures (CHT, EGT,
+    JSBSim's ``GetSteadyState`` after ``propulsion/set-running`` (with a governor: at the
+    governed RPM, or the blade angle at an end of its range). Temperatures (CHT, EGT,
     oil) are not modelled (nothing in the thrust reads them; a file that does is refused
-    at the read), nor superchargers, variable pitch or constant speed (refused).
+    at the read), nor superchargers or feathering (refused).
     """
 
     aircraft: Aircraft

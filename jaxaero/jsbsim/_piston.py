@@ -2,7 +2,9 @@
 continuous time.
 
 State per engine ``i``: ``x = (RPM_p, MAP)``, the propeller's RPM and the manifold
-pressure (Pa, JSBSim's ``TMAP``; the engine RPM is ``N = RPM_p g``, ``g`` the gear ratio).
+pressure (Pa, JSBSim's ``TMAP``; the engine RPM is ``N = RPM_p g``, ``g`` the gear ratio),
+and with a constant-speed propeller ``x = (RPM_p, MAP, β)``, β the governor's blade angle
+(deg, ``propulsion/engine[i]/blade-angle``).
 
 **Manifold pressure** (``FGPiston::doMAP``, unboosted): the throttle ``T``
 (``fcs/throttle-pos-norm[i]``) and the mean piston speed ``S = N s/360`` (ft/s, ``s`` the
@@ -31,20 +33,41 @@ oil) and oil pressure are JSBSim states that no thrust or power term reads: they
 modelled, and a file that reads them is refused as reading an unknown property.
 Superchargers (``numboostspeeds`` …) and engine functions are refused.
 
-**Propeller** (``FGPropeller::Calculate``, fixed pitch): with ``V`` the air velocity at the
+**Propeller** (``FGPropeller::Calculate``): with ``V`` the air velocity at the
 propeller along its axis (``mTᵀ (v_air + ω_air × r)``), ``n = RPM_p/60``, ``D`` the
-diameter, ``J = V/(D n)`` (``V/D`` for ``n <= 0.01``) and the helical tip Mach
-``M_h = √((π D n)² + V²)/a``::
+diameter, ``J = V/(D n)`` (``V/D`` for ``n <= 0.01``), the helical tip Mach
+``M_h = √((π D n)² + V²)/a`` and the blade angle β::
 
-    thrust = C_T(J) k_T C_T,M(M_h) ρ n² D⁴,    P_req = C_P(J) k_P C_P,M(M_h) ρ max(n, 0.01)³ D⁵
+    thrust = C_T(J, β) k_T C_T,M(M_h) ρ n² D⁴
+    P_req  = C_P(J, β) k_P C_P,M(M_h) ρ max(n, 0.01)³ D⁵
     RPM_p' = 60/(2π) (550 HP - P_req) / (I_xx ω),   ω = 2π n  (÷ 1 instead of ω for ω <= 0.01)
 
-(JSBSim steps ``RPM_p`` by one Euler step per frame and clips it at 0.) The force is the
-thrust along the thruster's axis at its ``<location>``, moved by the P-factor
-(``p_factor`` in inches per radian of the local flow angle); the moment about the c.g. adds
-the engine torque reaction ``-sense 550 HP/max(ω, 0.01)`` about the axis and JSBSim's
-gyroscopic term ``ω_ib × (I_xx ω sense s_v) axis`` (``s_v`` = -1 for a ``version`` above
-1). Variable-pitch and constant-speed propellers (``minpitch`` ≠ ``maxpitch``) are refused.
+(JSBSim steps ``RPM_p`` by one Euler step per frame and clips it at 0.) A fixed-pitch
+propeller (``minpitch`` = ``maxpitch``) has tables of ``J`` alone; a variable-pitch one
+tables of ``J`` (rows) and β (columns; one column: β unused, as ``FGTable``), β clamped to
+``minpitch`` … ``maxpitch``. β is, by ``FGPropeller``'s mode:
+
+- manual pitch (``constspeed`` 0): the FCS's ``propulsion/engine[i]/blade-angle`` where it
+  sets one, else ``minpitch`` (JSBSim's start value, which nothing else changes);
+- constant speed (``maxrpm`` given, or ``constspeed`` non-zero): the governor's state,
+  ``FGPropeller::GetPowerRequired``'s per-frame ``β -= (RPM_req - RPM_p) dt`` as the ODE ::
+
+      β' = RPM_p - RPM_req,   RPM_req = minrpm + (maxrpm - minrpm) A
+
+  (deg/s; ``A`` the lever ``fcs/advance-pos-norm[i]``, from the input
+  ``fcs/advance-cmd-norm[i]``, default 0 as JSBSim's), 0 for ``RPM_p`` at or below 200
+  ("the oil pump does not work") and where it would drive β out of ``minpitch`` …
+  ``maxpitch``. JSBSim steps β first in a frame and computes thrust and power with the
+  new β; a continuous state has no such order. Feathering (``fcs/feather-cmd-norm``:
+  JSBSim's ``β += (maxpitch - β)/300`` per frame) has no input here, and an FCS that sets
+  ``fcs/feather-pos-norm[i]`` is refused; reversing (``reversepitch``) acts only on a
+  turboprop's propeller in JSBSim, never on a piston engine's.
+
+The force is the thrust along the thruster's axis at its ``<location>``, moved by the
+P-factor (``p_factor`` in inches per radian of the local flow angle); the moment about the
+c.g. adds the engine torque reaction ``-sense 550 HP/max(ω, 0.01)`` about the axis and
+JSBSim's gyroscopic term ``ω_ib × (I_xx ω sense s_v) axis`` (``s_v`` = -1 for a
+``version`` above 1).
 """
 
 from __future__ import annotations
@@ -129,9 +152,11 @@ PUBLISHED = (
     "thrust-coefficient",
     "propeller-power-ftlbps",
     "propeller-torque-ftlb",
+    "blade-angle",
 )
-#: Of them, those that are the state itself.
-_FROM_STATE = ("engine-rpm", "propeller-rpm", "map-pa", "map-inhg")
+#: Of them, those that are the state itself (the blade angle: the governor's state, or a
+#: constant, ``minpitch``; an FCS that sets it defines it instead).
+_FROM_STATE = ("engine-rpm", "propeller-rpm", "map-pa", "map-inhg", "blade-angle")
 #: The flight-state properties the engine reads (``FGPropulsion``'s inputs).
 AIR_READS = (
     "atmosphere/P-psf",
@@ -159,10 +184,13 @@ def _indexed(base: str, i: int) -> str:
 class Piston(eqx.Module):
     """One ``piston_engine`` with its propeller, running (see the module docstring).
 
-    State: ``(RPM_p, MAP)`` (propeller RPM, manifold pressure in Pa) in
+    State: ``(RPM_p, MAP)`` (propeller RPM, manifold pressure in Pa), with a
+    constant-speed propeller ``(RPM_p, MAP, β)`` (β the governor's blade angle, deg), in
     ``state.engine["engines"][prefix]``. Its values are JSBSim's properties ``<prefix>/``
     ``thrust-lbs``, ``engine-rpm``, ``propeller-rpm``, ``power-hp``, ``map-inhg``,
-    ``prop-induced-velocity_fps`` … (`PUBLISHED`), which any function may read.
+    ``prop-induced-velocity_fps``, ``blade-angle`` … (`PUBLISHED`), which any function may
+    read. ``pitch_set``: the FCS sets ``<prefix>/blade-angle`` (a manual variable-pitch
+    propeller's angle; else it is ``minpitch``).
     """
 
     index: int = eqx.field(static=True)
@@ -190,6 +218,7 @@ class Piston(eqx.Module):
     peak_piston_speed: jnp.ndarray
     mixture: Table
     size: int = eqx.field(static=True, default=2)
+    pitch_set: bool = eqx.field(static=True, default=False)
 
     # -- names --------------------------------------------------------------------------
     @property
@@ -208,14 +237,35 @@ class Piston(eqx.Module):
     def mixture_position(self) -> str:
         return _indexed("fcs/mixture-pos-norm", self.index)
 
+    @property
+    def advance(self) -> str:
+        """The governor's lever, ``fcs/advance-pos-norm[i]`` (0: ``minrpm``, 1: ``maxrpm``)."""
+        return _indexed("fcs/advance-pos-norm", self.index)
+
+    @property
+    def governed(self) -> bool:
+        return self.propeller.mode == "governed"
+
+    @property
+    def commands(self) -> tuple:
+        """The commands besides throttle and mixture: ``(what, default)``, an input
+        ``fcs/<what>-cmd-norm[i]`` that sets ``fcs/<what>-pos-norm[i]`` unless the FCS
+        does (``FGFCS::Run``): the propeller lever of a constant-speed propeller, default
+        0 (JSBSim's)."""
+        return (("advance", 0.0),) if self.governed else ()
+
     def function(self, name: str) -> str:
         return f"{self.prefix}/{name}"
 
-    published = PUBLISHED
+    @property
+    def published(self) -> tuple:
+        return tuple(n for n in PUBLISHED if not (self.pitch_set and n == "blade-angle"))
 
     def state_from_properties(self, given: dict):
-        """The state from JSBSim's ``propeller-rpm`` and ``map-pa`` in ``given``."""
-        return jnp.stack([given[self.function("propeller-rpm")], given[self.function("map-pa")]])
+        """The state from JSBSim's ``propeller-rpm``, ``map-pa`` (and a constant-speed
+        propeller's ``blade-angle``) in ``given``."""
+        names = ("propeller-rpm", "map-pa", "blade-angle")[: self.size]
+        return jnp.stack([given[self.function(n)] for n in names])
 
     # -- derived numbers (FGPiston's constructor) ---------------------------------------
     def _derived(self):
@@ -243,10 +293,26 @@ class Piston(eqx.Module):
         return isfc, z_airbox, z_throttle
 
     # -- equations ----------------------------------------------------------------------
+    def _input_names(self, rates: bool = True) -> tuple:
+        names = (*AIR_READS, self.throttle, self.mixture_position)
+        if self.pitch_set:
+            names += (self.function("blade-angle"),)
+        if self.governed and rates:
+            names += (self.advance,)
+        return names
+
     def inputs(self, env) -> dict:
         """What the engine reads, from the environment."""
-        names = (*AIR_READS, self.throttle, self.mixture_position)
-        return {n: env.get(n) for n in names}
+        return {n: env.get(n) for n in self._input_names()}
+
+    def pitch(self, x, inp):
+        """The blade angle (deg): the governor's state, the FCS's ``blade-angle``, or
+        ``minpitch``."""
+        if self.governed:
+            return x[2]
+        if self.pitch_set:
+            return inp[self.function("blade-angle")]
+        return self.propeller.min_pitch
 
     def _map_target(self, rpm_p, inp):
         """``p_ram Z_e/(Z_e + Z_airbox + Z_t)`` (Pa) at propeller RPM ``rpm_p``."""
@@ -293,60 +359,66 @@ class Piston(eqx.Module):
         hp = self._power_hp(rpm_p, manifold, inp)
         power = HP_FTLBS * hp
         power = jnp.where(rpm_p * p.gear_ratio <= 0.1, jnp.maximum(power, 0.0), power)
-        out = p.calculate(rpm_p, power, inp)
+        pitch = self.pitch(x, inp)
+        out = p.calculate(rpm_p, power, inp, pitch)
         map_rate = (self._map_target(rpm_p, inp) - manifold) / self.map_lag
+        rates = [out.pop("rpm_rate"), map_rate]
+        if self.governed:
+            rates.append(p.pitch_rate(rpm_p, pitch, inp[self.advance]))
         out.update({
             "engine-rpm": rpm_p * p.gear_ratio,
             "propeller-rpm": rpm_p,
             "power-hp": hp,
             "map-pa": manifold,
             "map-inhg": manifold / INHG_PA,
-            "rates": jnp.stack([out.pop("rpm_rate"), map_rate]),
+            "rates": jnp.stack(rates),
         })  # fmt: skip
         return out
 
     def derivative(self, x, env):
-        """``(RPM_p', MAP')`` (RPM/s, Pa/s) at state ``x``."""
+        """``(RPM_p', MAP')`` (RPM/s, Pa/s; and ``β'``, deg/s, with a governor) at state
+        ``x``."""
         return self.quantities(x, self.inputs(env))["rates"]
 
-    def _excess_power(self, rpm_p, inp):
-        """Engine minus propeller power (ft lbf/s) at propeller RPM ``rpm_p``, the manifold
-        pressure at its target: what `rest_state` zeroes."""
+    def _excess_power(self, rpm_p, inp, pitch):
+        """Engine minus propeller power (ft lbf/s) at propeller RPM ``rpm_p`` and blade
+        angle ``pitch``, the manifold pressure at its target: what `rest_state` zeroes."""
         manifold = self._map_target(rpm_p, inp)
         power = HP_FTLBS * self._power_hp(rpm_p, manifold, inp)
-        return power - self.propeller.power_required(rpm_p, inp)
+        return power - self.propeller.power_required(rpm_p, inp, pitch)
 
     def rest_state(self, env):
-        """The running engine at rest for the present throttle and flight state: the RPM
-        where engine and propeller power balance (``jax.lax.custom_root``: bisection over
-        1 … 3 ``maxrpm`` propeller RPM, 48 halvings, converging on the upper, stable root;
-        its derivative by the implicit function theorem), the manifold pressure at its
-        target for that RPM. Computed once per environment."""
+        """The running engine at rest for the present throttle (and propeller lever) and
+        flight state: the RPM where engine and propeller power balance (bisection over
+        1 … 3 ``maxrpm`` propeller RPM, converging on the upper, stable root), the manifold
+        pressure at its target for that RPM. With a governor, first the blade angle that
+        balances them at the governed RPM ``RPM_req`` (bisection over ``minpitch`` …
+        ``maxpitch``; the end of the range where none does: the RPM then settles above or
+        below ``RPM_req`` with the angle held, where the governor's rate vanishes too).
+        Each root by `_root` (its derivative by the implicit function theorem). Computed
+        once per environment."""
         cached = env.values.get(self.key + " at rest")
         if cached is not None:
             return cached
         inp = self.inputs(env)
-        high = jax.lax.stop_gradient(3.0 * self.max_rpm / self.propeller.gear_ratio)
+        p = self.propeller
+        like = jnp.zeros_like(jax.lax.stop_gradient(inp[self.throttle]))
+        if not self.governed:
+            pitch = self.pitch(None, inp)
+        else:
+            target = p.min_rpm + (p.max_rpm - p.min_rpm) * inp[self.advance]
 
-        def excess(rpm_p):
-            return self._excess_power(rpm_p, inp)
+            def excess_at_target(beta):
+                return self._excess_power(target, inp, beta)
 
-        def solve(f, guess):
-            def halve(_, bounds):
-                lo, hi = bounds
-                mid = 0.5 * (lo + hi)
-                up = f(mid) > 0
-                return jnp.where(up, mid, lo), jnp.where(up, hi, mid)
-
-            lo, hi = jax.lax.fori_loop(0, _HALVINGS, halve, (guess * 0 + 1.0, guess * 0 + high))
-            return 0.5 * (lo + hi)
-
-        def tangent_solve(g, y):
-            return y / g(jnp.ones_like(y))
-
-        guess = jnp.zeros_like(jax.lax.stop_gradient(inp[self.throttle]))
-        rpm_p = jax.lax.custom_root(excess, guess, solve, tangent_solve)
-        out = jnp.stack([rpm_p, self._map_target(rpm_p, inp)])
+            root = _root(excess_at_target, like + p.min_pitch, like + p.max_pitch)
+            low, high = excess_at_target(p.min_pitch), excess_at_target(p.max_pitch)
+            end = jnp.where(high >= 0, p.max_pitch, p.min_pitch)
+            pitch = jnp.where((low > 0) & (high < 0), root, end)
+        high = jax.lax.stop_gradient(3.0 * self.max_rpm / p.gear_ratio)
+        rpm_p = _root(lambda rpm: self._excess_power(rpm, inp, pitch), like + 1.0, like + high)
+        out = [rpm_p, self._map_target(rpm_p, inp)] + ([pitch] if self.governed else [])
+        out = jnp.stack(out)
         env.values[self.key + " at rest"] = out
         return out
 
@@ -386,17 +458,42 @@ class Piston(eqx.Module):
 
     def output_reads(self):
         """What the published values read with the state given."""
-        for n in (*AIR_READS, self.throttle, self.mixture_position):
+        for n in self._input_names(rates=False):
             yield self._read(n)
 
     def rest_reads(self):
-        return self.output_reads()
+        return self.rate_reads()
 
     def reads(self):
-        return self.output_reads()
+        return self.rate_reads()
 
     def rate_reads(self):
-        return self.output_reads()
+        for n in self._input_names():
+            yield self._read(n)
+
+
+def _root(f, low, high):
+    """The root of ``f`` in ``low`` … ``high`` where ``f`` falls through 0 (``high`` where
+    ``f`` is positive throughout, ``low`` where negative): `_HALVINGS` bisection steps,
+    its derivative by the implicit function theorem (``jax.lax.custom_root``; exact only
+    at a true root)."""
+    low, high = jax.lax.stop_gradient(low), jax.lax.stop_gradient(high)
+
+    def solve(g, guess):
+        def halve(_, bounds):
+            lo, hi = bounds
+            mid = 0.5 * (lo + hi)
+            up = g(mid) > 0
+            return jnp.where(up, mid, lo), jnp.where(up, hi, mid)
+
+        lo, hi = jax.lax.fori_loop(0, _HALVINGS, halve, (guess * 0 + low, guess * 0 + high))
+        return 0.5 * (lo + hi)
+
+    def tangent_solve(g, y):
+        slope = g(jnp.ones_like(y))  # 0 only off a root (a blade angle held at an end)
+        return y / jnp.where(slope == 0, 1.0, slope)
+
+    return jax.lax.custom_root(f, jnp.zeros_like(low), solve, tangent_solve)
 
 
 class PistonValue(eqx.Module):
@@ -423,8 +520,10 @@ class PistonValue(eqx.Module):
         return self._engine_reads()
 
 
-def parse_piston(node: Node, index: int, engine: Node, propeller: Propeller) -> tuple:
-    """A ``<piston_engine>`` element -> (`Piston`, its functions by property: none)."""
+def parse_piston(node: Node, index: int, engine: Node, propeller: Propeller,
+                 fcs: frozenset = frozenset()) -> tuple:  # fmt: skip
+    """A ``<piston_engine>`` element -> (`Piston`, its functions by property: none);
+    ``fcs``: the properties the FCS defines."""
     values: dict = {}
     mixture = None
     for child in node.children:
@@ -449,21 +548,40 @@ def parse_piston(node: Node, index: int, engine: Node, propeller: Propeller) -> 
         raise fail(node.find("man-press-lag"), "<man-press-lag> must be positive (s).")
     if mixture is None:
         mixture = Table((), jnp.asarray(_MIXTURE_X), None, jnp.asarray(_MIXTURE_Y))
+    prefix = _indexed("propulsion/engine", index)
+    feather = _indexed("fcs/feather-pos-norm", index)
+    pitch_set = f"{prefix}/blade-angle" in fcs
+    if propeller.mode != "fixed" and feather in fcs:
+        raise fail(
+            engine,
+            f"the FCS sets {feather!r}: feathering is not supported yet by jaxaero.jsbsim "
+            "(JSBSim's feathering step is per frame).",
+        )
+    if pitch_set and propeller.mode != "manual":
+        raise fail(
+            engine,
+            f"the FCS sets '{prefix}/blade-angle' of a {propeller.mode}-pitch propeller: "
+            "jaxaero.jsbsim supports it only on a manual variable-pitch one (constspeed 0).",
+        )
     piston = Piston(
         index=index,
         name=node.attrib.get("name", ""),
         where=engine.where,
         propeller=propeller,
         mixture=mixture,
+        size=3 if propeller.mode == "governed" else 2,
+        pitch_set=pitch_set,
         **numbers_,
     )
     return piston, {}
 
 
 def piston_engine(document: Node, i: int, engine: Node, thruster: Node, folder: Path, root,
-                  cg_in, find):  # fmt: skip
-    """The engine ``i`` of ``<engine>`` with its propeller (``find``: `_document`)."""
+                  cg_in, find, fcs=frozenset()):  # fmt: skip
+    """The engine ``i`` of ``<engine>`` with its propeller (``find``: `_document`; ``fcs``:
+    the properties the FCS defines)."""
     prop = find(thruster, folder, root, "thruster", {"propeller", "direct", "nozzle", "rotor"})
     if prop.tag != "propeller":
         raise fail(prop, f"a piston engine with a <{prop.tag}> thruster is not supported yet.")
-    return parse_piston(document, i, engine, parse_propeller(prop, thruster, cg_in))
+    propeller = parse_propeller(prop, thruster, cg_in)
+    return parse_piston(document, i, engine, propeller, frozenset(fcs))

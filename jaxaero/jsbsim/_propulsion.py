@@ -233,6 +233,7 @@ class Turbine(eqx.Module):
         return f"{self.prefix}/{name}"
 
     published = ("n1", "n2", "thrust-lbs")  # what JSBSimInputs.propulsion reports
+    commands = ()  # no commands besides the throttle (see Piston.commands)
 
     def state_from_properties(self, given: dict):
         """The state from JSBSim's ``n1`` and ``n2`` in ``given``."""
@@ -468,7 +469,7 @@ def parse_engines(engines: list, folder: Path, root: Path | None, cg_in, fcs: se
             raise fail(engine, "an <engine> needs a <thruster> (JSBSim's too).")
         if document.tag == "piston_engine":
             unit, functions = piston_engine(
-                document, i, engine, thruster_node, folder, root, cg_in, _document
+                document, i, engine, thruster_node, folder, root, cg_in, _document, fcs
             )
         else:
             thruster = parse_thruster(thruster_node, folder, root, cg_in)
