@@ -20,6 +20,20 @@ if os.environ.get("JAXAERO_TEST_XLA_DEFAULTS") != "1" and _FAST_COMPILE.split("=
 ):
     os.environ["XLA_FLAGS"] = (os.environ.get("XLA_FLAGS", "") + " " + _FAST_COMPILE).strip()
 
+# Runtime errors (``eqx.error_if``: simulate's input checks, diffrax's checks of the save
+# times and of the solve) as NaN, not raised, for the suite: a raised runtime error is a
+# host callback in the compiled program, and JAX never writes such a program to its
+# persistent compilation cache (below), so every flight and every fit (each holds one) was
+# compiled from scratch in every test process and after every release of compiled
+# programs: 63 % of the suite's worker time, measured with a per-compile log (932 of
+# 1 482 s over its first 42 tests). ``EQX_ON_ERROR`` is equinox's own, documented switch,
+# read when equinox is imported (after this file). A result that would have raised is
+# NaN instead, which every numerical assertion fails on; the tests of the runtime errors
+# themselves are marked ``runtime_errors`` and run with equinox's default (``raise``:
+# ``_runtime_errors`` below). ``EQX_ON_ERROR=raise pytest`` runs the whole suite so.
+os.environ.setdefault("EQX_ON_ERROR", "nan")
+
+import equinox._errors  # noqa: E402
 import jax  # noqa: E402
 import pytest  # noqa: E402
 
@@ -120,6 +134,24 @@ def pytest_runtest_teardown(item, nextitem):
     last_of_file = nextitem is None or _path(nextitem) != _path(item)
     if resident > _RELEASE_WITHIN_FILE_GB or (last_of_file and resident > _RELEASE_ABOVE_GB):
         _release()
+
+
+@pytest.fixture(autouse=True)
+def _runtime_errors(request, monkeypatch):
+    """A test marked ``runtime_errors`` (it checks that an ``eqx.error_if`` raises) runs
+    with equinox's default, ``raise``. JAX's compiled programs are dropped before and
+    after it: a program traced in one mode must not serve the other (the mode is read
+    when a program is traced, and is not part of JAX's cache keys)."""
+    if request.node.get_closest_marker("runtime_errors") is None or (
+        equinox._errors.EQX_ON_ERROR == "raise"
+    ):
+        yield
+        return
+    jax.clear_caches()
+    monkeypatch.setattr(equinox._errors, "EQX_ON_ERROR", "raise")
+    yield
+    monkeypatch.undo()
+    jax.clear_caches()
 
 
 @pytest.fixture(scope="module", autouse=True)

@@ -54,6 +54,7 @@ POINT = ja.PointMassQuaternion(AIRCRAFT)
 Y0 = POINT.initial_state(position_n=(0.0, 0.0, -1000.0), airspeed=60.0)
 
 
+@pytest.mark.runtime_errors
 def test_nan_in_the_state_is_refused_by_name():
     """A NaN quaternion (``|NaN − 1| > tol`` is False) or position used to fly until
     "increase max_steps"; now a one-line ValueError names the field."""
@@ -216,6 +217,7 @@ def test_batched_flights_are_flagged_per_element():
 # Physical parameters reached past Aircraft(...)
 
 
+@pytest.mark.runtime_errors
 def test_non_physical_aircraft_through_tree_at_or_vmap_is_refused():
     """A negative mass set with eqx.tree_at used to fly until "increase max_steps"; under
     vmap with throw=False it flew (success False for that element only, no reason)."""

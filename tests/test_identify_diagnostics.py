@@ -343,6 +343,7 @@ def test_coloured_residuals_put_the_corrected_errors_first(coloured):
 # --- invalid initial states ---------------------------------------------------------------------
 
 
+@pytest.mark.runtime_errors
 def test_invalid_start_is_one_line(flight):
     """An initial state the model cannot start from, as logged or at the start values of
     the offsets, is refused before fitting in one line naming the log and the reason."""

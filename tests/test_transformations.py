@@ -235,6 +235,7 @@ def test_bad_initial_states():
 
 
 @pytest.mark.slow
+@pytest.mark.runtime_errors
 def test_non_unit_quaternion_and_bad_airspeed_are_runtime_errors():
     bad_q = eqx.tree_at(lambda s: s.q_o_abar, Y0, Y0.q_o_abar * 1.1)
     with pytest.raises(Exception, match="unit quaternion"):
@@ -259,6 +260,7 @@ def test_bad_simulate_arguments():
         ja.simulate(MODEL, Y0, t1=1.0, ts=jnp.zeros((2, 2)))
 
 
+@pytest.mark.runtime_errors
 def test_nan_wind_is_a_clear_error():
     wind = ja.wind.Constant(velocity_n=(jnp.nan, 0.0, 0.0))
     with pytest.raises(Exception, match="NaN"):
