@@ -17,6 +17,10 @@ Longitudinal derivatives are fitted to the longitudinal signals (``SIGNALS``).
   of ``benchmarks/identify_turbulence.py`` that is 4.6 standard errors.
 - In calm air (the same inputs and sensor noise, no turbulence) filter error agrees
   with output error within their standard errors, and its turbulence estimate is small.
+- A vane bias injected in α is recovered (``sensor_errors={"alpha": ("bias",)}``) within
+  2 standard errors, the derivatives with it.
+- Two logs (two turbulence realisations) give the information-weighted combination of
+  their single-log fits, with standard errors smaller than either's.
 - The filter's cost is differentiable: its gradient matches central finite differences.
 - Options that do not apply are refused, naming the argument.
 """
@@ -58,7 +62,9 @@ def _start(model):
     )
 
 
-def _log(turbulent: bool):
+def _log(turbulent: bool, seed: int = SEED):
+    """The log (module doc), turbulence realisation and noise draw ``seed``, and the σ_t
+    of a random walk with the field's mean squared increment per sample."""
     model = ja.SixDofSequential(glider(AEROBATIC))
     alpha, gamma, elevator0 = glide_trim(AEROBATIC)
     ts = np.arange(0.0, DURATION + 1e-9, 1.0 / RATE)
@@ -70,7 +76,7 @@ def _log(turbulent: bool):
     wind = None
     if turbulent:
         wind = ja.wind.FrozenTurbulence(
-            jax.random.key(SEED),
+            jax.random.key(seed),
             SIGMA,
             LENGTH,
             spectrum="dryden",
@@ -83,12 +89,12 @@ def _log(turbulent: bool):
     assert traj.success
     wind_o = np.asarray(traj.wind_o)
     clean = FlightLog.from_trajectory(traj)
-    rng = np.random.default_rng(SEED)
+    rng = np.random.default_rng(seed)
     signals = {
         k: np.asarray(clean[k]) + (NOISE[k] * rng.standard_normal(ts.size) if k in NOISE else 0.0)
         for k in clean.signals
     }
-    log = FlightLog(ts, signals, name="turbulent" if turbulent else "calm")
+    log = FlightLog(ts, signals, name=("turbulent" if turbulent else "calm") + f" {seed}")
     # The σ_t of a random-walk gust with the field's mean squared increment per sample
     # along the flown path (E|Δw|² = 8 σ_t² V Δt / L: 2 along, 3 + 3 across).
     increments = np.sum(np.diff(wind_o, axis=0) ** 2, axis=1)
@@ -106,8 +112,8 @@ def calm():
     return _log(False)
 
 
-def _fit(model, log, method):
-    return identify(_start(model), log, PARAMS, signals=SIGNALS, method=method)
+def _fit(model, log, method, **options):
+    return identify(_start(model), log, PARAMS, signals=SIGNALS, method=method, **options)
 
 
 def _z(res):
@@ -115,9 +121,15 @@ def _z(res):
 
 
 @pytest.fixture(scope="module")
-def turbulent_fits(turbulent):
+def turbulent_filter_fit(turbulent):
     model, log, _ = turbulent
-    return _fit(model, log, "output_error"), _fit(model, log, "filter_error")
+    return _fit(model, log, "filter_error")
+
+
+@pytest.fixture(scope="module")
+def turbulent_fits(turbulent, turbulent_filter_fit):
+    model, log, _ = turbulent
+    return _fit(model, log, "output_error"), turbulent_filter_fit
 
 
 @pytest.mark.slow
@@ -157,6 +169,57 @@ def test_calm_air_agrees_with_output_error(calm):
         assert abs(fe.values[n] - oe.values[n]) < 2 * max(fe.stderr[n], oe.stderr[n]), n
     assert all(abs(z) < 2.0 for z in _z(fe).values()), _z(fe)
     assert fe.turbulence_sigma < 0.05, fe.turbulence_sigma
+
+
+BIAS = 0.02  # rad: the α vane bias injected (≈ 1.1°, about 7 times the α noise)
+
+
+def test_filter_error_recovers_sensor_bias(turbulent):
+    """The turbulent log with ``BIAS`` added to every α sample (a misaligned vane) and
+    ``sensor_errors={"alpha": ("bias",)}``: the fitted bias is the injected one within 2
+    of its standard errors, resolved (the standard error under a quarter of it), and the
+    derivatives stay within 2 standard errors of the truth. The bias also corrects the
+    logged α the filter starts from (``_sensors.initial_corrections``); left in, it would
+    start the filter 0.02 rad off in α."""
+    model, log, _ = turbulent
+    signals = dict(log.signals)
+    signals["alpha"] = np.asarray(signals["alpha"]) + BIAS
+    biased = FlightLog(log.time, signals, name="biased alpha")
+    res = _fit(model, biased, "filter_error", sensor_errors={"alpha": ("bias",)})
+    assert res.success
+    bias, se = res.sensor_errors[("alpha", "bias")], res.stderr["alpha.bias"]
+    assert abs(bias - BIAS) < 2 * se, (bias, se)
+    assert 0 < se < BIAS / 4, se
+    assert all(abs(z) < 2.0 for z in _z(res).values()), _z(res)
+
+
+@pytest.mark.slow  # three filter fits (one shared with test_output_error_biased_filter_error_not)
+def test_filter_error_on_two_logs(turbulent, turbulent_filter_fit):
+    """Two logs of the same manoeuvre, each through its own turbulence realisation and
+    noise draw (seeds 0 and 1; equal lengths, so filtered together under ``vmap``), one
+    set of derivatives and one σ_t, against the two logs fitted one at a time. The
+    information of independent logs adds, so to first order the joint estimate is the
+    information-weighted mean of the single-log estimates and its variance the inverse of
+    the summed information: agreement within 0.5 of its standard errors and 10 % (the
+    two differ by the model's nonlinearity and the shared σ_t, 0.59 m/s against 0.53 and
+    0.64 alone; measured: 0.3 and 1 %). So the joint standard errors are smaller than one
+    log's. Not against the truth within 2 standard errors: realisation 1 alone lies 5.7 of
+    them off on Cm_q and 5.1 on Cm_de (the filter's unmodelled gust gradients, module
+    docstring), and the joint fit inherits that (2.7 and 3.5)."""
+    model, log, _ = turbulent
+    _, other, _ = _log(True, seed=1)
+    one, alone = turbulent_filter_fit, _fit(model, other, "filter_error")
+    both = _fit(model, [log, other], "filter_error")
+    assert one.success and alone.success and both.success
+    for n in PARAMS:
+        w, v = one.stderr[n] ** -2, alone.stderr[n] ** -2
+        mean = (w * one.values[n] + v * alone.values[n]) / (w + v)
+        assert abs(both.values[n] - mean) < 0.5 * both.stderr[n], (n, both.values[n], mean)
+        assert both.stderr[n] == pytest.approx((w + v) ** -0.5, rel=0.1), n
+        assert both.stderr[n] < min(one.stderr[n], alone.stderr[n]), n
+    assert [f["time"].size for f in both.fits] == [log.time.size, other.time.size]
+    alpha = SIGNALS.index("alpha")
+    np.testing.assert_array_equal(both.fits[1]["measured"][:, alpha], np.asarray(other["alpha"]))
 
 
 def _filter_setup(model, log):

@@ -24,7 +24,7 @@ from glider_case import doublet, glide_trim, glider, three_two_one_one
 
 import jaxaero as ja
 from jaxaero import identify
-from jaxaero._identify import IdentificationWarning
+from jaxaero._identify import IdentificationWarning, _residuals, _shooting
 from jaxaero.controls import Schedule
 from jaxaero.io import FlightLog
 
@@ -127,6 +127,7 @@ def test_multiple_shooting_converges_where_single_shooting_does_not(fits):
     assert single_warnings
 
 
+@pytest.mark.runtime_errors  # the reason named is the model's check_state's (eqx.error_if)
 def test_invalid_segment_start_is_named(flight):
     """A sample mid-log from which the model cannot start (β = 1.5 rad, past the 6-DoF
     model's max_sideslip of 80°) at a segment's start: refused before anything is
@@ -168,3 +169,66 @@ def test_segment_duration_refused():
         identify(model, log, ["Cm_q"], method="equation_error", segment_duration=1.0)
     with pytest.raises(ValueError, match="segments of 3 samples; a segment needs at least 5"):
         identify(model, log, ["Cm_q"], segment_duration=0.08)
+
+
+class _Captured(Exception):
+    """Raised by the spy below once ``identify`` has built the multiple-shooting setup."""
+
+
+@pytest.mark.slow  # two Jacobian programs of the 6-DoF glider compiled (1-3 min)
+def test_segment_jacobian_equals_dense(flight, monkeypatch):
+    """The block-sparse Jacobian formed segment by segment (``_shooting.
+    segment_value_and_jacobian``) against ``jax.jacfwd`` over every unknown at once
+    (``_residuals._value_and_jacobian``), which knows nothing of the block structure: the
+    same tangent integrations (the step sizes follow the primal), so equal to round-off
+    (1e-9 of the largest entry). The case has what makes a segment's rows depend on
+    more than its own offsets: two logs of different lengths (two groups; the short one
+    a single segment, the unvmapped path), fitted initial states of each log's first
+    segment, and an α bias, which also corrects every segment's logged start. Evaluated
+    away from the start values (all unknowns moved), so that no block is zero by accident.
+    Measured: the sample rows equal bit for bit, the defect rows to 2e-16 of each column.
+    """
+    model, log = flight
+    logs = [log.slice(0.0, 2.0), log.slice(4.0, 4.6)]
+    captured, segment_setup = {}, _shooting.segment_setup
+
+    def spy(*args, **kwargs):
+        captured["setup"] = segment_setup(*args, **kwargs)[0]
+        raise _Captured
+
+    monkeypatch.setattr(_shooting, "segment_setup", spy)
+    with pytest.raises(_Captured):
+        identify(
+            rough(model, 1),
+            logs,
+            ["Cm_alpha", "Cm_q", "Cl_p", "Cn_beta"],
+            signals=SIGNALS,
+            segment_duration=0.4,
+            estimate_initial_state=True,
+            sensor_errors={"alpha": ("bias",)},
+        )
+    ms = captured["setup"]
+    assert [len(c) for c in ms.segment_columns] == [5, 1]  # 5 segments of 0.4 s; 1
+    n = ms.theta_start.shape[0]
+    x = jnp.asarray(0.2 * np.random.default_rng(0).standard_normal(n))
+    sigma = jnp.full(len(SIGNALS), 0.01)
+    dense = eqx.filter_jit(_residuals._value_and_jacobian)
+    r_dense, j_dense, (e_dense, ok_dense) = dense(x, ms, sigma)
+    r, j, (e, ok) = eqx.filter_jit(_shooting.segment_value_and_jacobian)(x, ms, sigma)
+    assert bool(ok_dense) and bool(ok)
+    assert j.shape == j_dense.shape == (r_dense.size, n)
+    np.testing.assert_allclose(r, r_dense, rtol=0, atol=1e-9 * float(jnp.max(jnp.abs(r_dense))))
+    # Column by column (one unknown each), the sample residuals and the defects apart, so
+    # that no block hides under larger ones: to 1e-9 of the column's norm there.
+    n_samples = sum(int(np.prod(d.measured.shape)) for d in ms.groups)
+    j, j_dense = np.asarray(j), np.asarray(j_dense)
+    for part in (slice(0, n_samples), slice(n_samples, None)):
+        a, b = j[part], j_dense[part]
+        norm = np.linalg.norm(b, axis=0)
+        error = np.linalg.norm(a - b, axis=0)
+        assert np.all(error <= 1e-9 * norm + 1e-12 * np.max(norm)), np.max(error / norm)
+    for a, b in zip(e, e_dense, strict=True):
+        np.testing.assert_allclose(a, b, rtol=0, atol=1e-12)
+    # The sparsity is real: most of the segment columns are zero in most rows.
+    segment_part = np.asarray(j_dense)[:, n - 4 * len(ms.defect_plan) :]
+    assert np.mean(segment_part == 0.0) > 0.5

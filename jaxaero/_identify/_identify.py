@@ -200,10 +200,11 @@ def identify(
       segment states are nuisance unknowns, eliminated by the continuity constraints
       (which is what single shooting's sensitivities are; equivalently the Schur
       complement over them of the multiple-shooting information matrix at zero
-      defects). Costs a second compilation and, per step, one tangent integration per
-      segment state (9 per segment) besides the parameters'. Use it when the start
-      values are rough, the log is long against the aircraft's slow modes (phugoid,
-      spiral) or the model is unstable; a segment of 1–3 s (a few short-period or
+      defects). Costs a second compilation and, per step and segment, one tangent
+      integration per parameter and per state of that segment (9; the Jacobian is
+      block-sparse and formed segment by segment, with the default forward mode). Use
+      it when the start values are rough, the log is long against the aircraft's slow
+      modes (phugoid, spiral) or the model is unstable; a segment of 1–3 s (a few short-period or
       roll-mode time constants) suits a light aircraft. Every segment start must be a
       valid state (refused otherwise, naming the segment); a segment whose simulation
       fails during the fit is warned about (``IdentificationWarning``, naming the log,

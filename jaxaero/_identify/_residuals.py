@@ -47,7 +47,10 @@ class Setup(eqx.Module):
     ``(row, next_row)`` pairs of consecutive segments of one log, whose continuity
     defects join the residual; ``defect_plan``: per state signal compared at the joins,
     ``(INITIAL index, column in signals or −1, scale)`` (the defect is divided by the
-    signal's noise σ where it is fitted, else by ``scale``). Both empty: single shooting.
+    signal's noise σ where it is fitted, else by ``scale``); ``segment_columns``: per
+    group, per row, the position in θ of the segment's own offsets (``defect_plan``'s
+    signals, in its order), −1 for a log's first segment (whose offsets are the
+    single-shooting ones). All empty: single shooting.
     """
 
     model: eqx.Module
@@ -70,15 +73,23 @@ class Setup(eqx.Module):
     initial_sensors: tuple = eqx.field(static=True, default=())
     defects: tuple = eqx.field(static=True, default=())
     defect_plan: tuple = eqx.field(static=True, default=())
+    segment_columns: tuple = eqx.field(static=True, default=())
 
 
-def parameters(setup: Setup, theta):
-    """The model and wind with ``theta`` substituted, and the initial-state offsets (n_logs, 9)."""
+def model_and_wind(setup: Setup, theta):
+    """The model and wind with ``theta`` substituted (only its single-shooting unknowns,
+    the first ones, are read)."""
     model = apply(setup.model, setup.plan, theta)
     wind = setup.wind
     if setup.wind_index:
         steady = Constant(jnp.stack([theta[i] for i in setup.wind_index]))
         wind = steady if isinstance(wind, Calm) else wind + steady
+    return model, wind
+
+
+def parameters(setup: Setup, theta):
+    """The model and wind with ``theta`` substituted, and the initial-state offsets (n_logs, 9)."""
+    model, wind = model_and_wind(setup, theta)
     idx = setup.offset_index
     offsets = jnp.where(idx >= 0, theta[jnp.clip(idx, 0, None)], 0.0)
     return model, wind, offsets
@@ -233,41 +244,56 @@ def errors(setup: Setup, x):
     return errs, ok
 
 
+def row_errors(setup: Setup, model, wind, theta, data: LogData, offsets):
+    """One row's (a log's, or a shooting segment's) measured − predicted (n, s), 0 where
+    masked, whether its simulation succeeded, and its state signals (``defect_plan``) at
+    its last sample and at its start (the logged values plus offsets, as simulated from).
+
+    ``theta``: the unknowns the sensor parameters are read from (their positions are
+    single-shooting ones); ``offsets`` (9,): the row's initial-state offsets."""
+    if setup.initial_sensors:  # the logged initial values are measurements too
+        offsets = offsets + initial_corrections(setup.initial_sensors, theta, data.initial)
+    pred, success, end = predict(setup, model, wind, data, offsets)
+    which = jnp.asarray([j for j, _, _ in setup.defect_plan], int)
+    start = (data.initial[:9] + offsets)[which]
+    if setup.sensors:
+        pred = apply_sensors(setup.sensors, setup.signals, theta, data.time, pred)
+    is_angle = jnp.asarray([s in ANGLES for s in setup.signals])
+    e = data.measured - pred
+    e = jnp.where(is_angle, _wrap(e), e)
+    e = jnp.where(data.weight > 0, e, 0.0)
+    return e, success, end, start
+
+
+def wrapped_defects(setup: Setup, d):
+    """Continuity defects ``d`` (..., d) with the angles among them wrapped to (−π, π]."""
+    angles = jnp.asarray([INITIAL[j] in ANGLES for j, _, _ in setup.defect_plan], bool)
+    return jnp.where(angles, _wrap(d), d)
+
+
 def errors_and_defects(setup: Setup, x):
     """``errors(setup, x)`` and, per group, the continuity defects (n_pairs, d) of
     multiple shooting: a segment's state signals at its end minus the next segment's at
     its start (``Setup.defects``, ``Setup.defect_plan``; angles wrapped), unscaled."""
     theta = setup.theta_start + setup.scale * x
     model, wind, offsets = parameters(setup, theta)
-    is_angle = jnp.asarray([s in ANGLES for s in setup.signals])
     out, ok, defects = [], [], []
     pairs = setup.defects or ((),) * len(setup.groups)
     for data, logs, pair in zip(setup.groups, setup.group_logs, pairs, strict=True):
         o = offsets[jnp.asarray(logs)]
-        if setup.initial_sensors:  # the logged initial values are measurements too
-            o = o + initial_corrections(setup.initial_sensors, theta, data.initial)
         if len(logs) == 1:  # no vmap: a batched while loop selects on every carry
             one = jax.tree.map(lambda a: a[0], data)
-            pred, success, end = predict(setup, model, wind, one, o[0])
-            pred, success, end = pred[None], success[None], end[None]
+            e, success, end, start = row_errors(setup, model, wind, theta, one, o[0])
+            e, success, end, start = e[None], success[None], end[None], start[None]
         else:
-            pred, success, end = jax.vmap(lambda d, o: predict(setup, model, wind, d, o))(data, o)
+            e, success, end, start = jax.vmap(
+                lambda d, o: row_errors(setup, model, wind, theta, d, o)
+            )(data, o)
         if pair:
             rows, following = (jnp.asarray(i) for i in zip(*pair, strict=True))
-            which = [j for j, _, _ in setup.defect_plan]
-            start = (data.initial[:, :9] + o)[following][:, jnp.asarray(which)]
-            d = end[rows] - start
-            angles = jnp.asarray([INITIAL[j] in ANGLES for j in which])
-            defects.append(jnp.where(angles, _wrap(d), d))
+            defects.append(wrapped_defects(setup, end[rows] - start[following]))
         else:
-            defects.append(jnp.zeros((0, len(setup.defect_plan)), pred.dtype))
-        if setup.sensors:
-            pred = jax.vmap(lambda t, y: apply_sensors(setup.sensors, setup.signals, theta, t, y))(
-                data.time, pred
-            )
-        e = data.measured - pred
-        e = jnp.where(is_angle, _wrap(e), e)
-        e = jnp.where(data.weight > 0, e, 0.0)
+            defects.append(jnp.zeros((0, len(setup.defect_plan)), e.dtype))
         out.append(e)
         ok.append(success)
     return out, jnp.all(jnp.concatenate(ok)), defects
@@ -335,7 +361,7 @@ def _value_and_jacobian(x, setup: Setup, sigma):
     return r, j, aux
 
 
-def _materialised(setup: Setup, sigma):
+def _materialised(setup: Setup, sigma, jacobian=None):
     """The residual function with a JVP that forms the whole Jacobian once.
 
     optimistix linearises the residual and applies the linear map several times per
@@ -346,10 +372,14 @@ def _materialised(setup: Setup, sigma):
     the linear map is a matrix product: a program a third the size, and the Jacobian at
     the solution comes back with the solver state.
 
+    ``jacobian(x, setup, sigma) -> (r, ∂r/∂x, (errors, ok))`` forms them instead of
+    ``_value_and_jacobian`` (multiple shooting's block-sparse one, ``_shooting``).
+
     Returns ``fn(x) -> (r, errors, ok)`` (``ok`` as a float, 1 where every simulation
     succeeded); ``errors`` and ``ok`` are carried as auxiliary outputs (zero tangents),
     so the misfit at the solution needs no further simulation.
     """
+    jacobian = _value_and_jacobian if jacobian is None else jacobian
 
     @jax.custom_jvp
     def fn(x):
@@ -359,7 +389,7 @@ def _materialised(setup: Setup, sigma):
     @fn.defjvp
     def fn_jvp(primals, tangents):
         (x,), (t,) = primals, tangents
-        r, j, (errs, ok) = _value_and_jacobian(x, setup, sigma)
+        r, j, (errs, ok) = jacobian(x, setup, sigma)
         ok = ok.astype(r.dtype)
         return (r, errs, ok), (j @ t, jax.tree.map(jnp.zeros_like, errs), jnp.zeros_like(ok))
 
@@ -367,13 +397,14 @@ def _materialised(setup: Setup, sigma):
 
 
 @eqx.filter_jit
-def solve_least_squares(x0, setup: Setup, sigma, solver, max_steps: int):
-    """One optimistix least-squares solve at fixed weights.
+def solve_least_squares(x0, setup: Setup, sigma, solver, max_steps: int, jacobian=None):
+    """One optimistix least-squares solve at fixed weights; ``jacobian``: as for
+    ``_materialised`` (a module-level function, so that the compiled solve is reused).
 
     **Returns:** ``(x, converged, steps, residuals, jacobian, errors, simulations_ok)`` at
     the solution (``errors`` as from ``errors(setup, x)``).
     """
-    fn = _materialised(setup, sigma)
+    fn = _materialised(setup, sigma, jacobian)
 
     def fn_aux(x, args):
         r, errs, ok = fn(x)

@@ -20,7 +20,9 @@ divided by the noise σ of their signal (or by ``DEFECT_SCALE`` for a signal tha
 not fitted) join the residual vector. A segment never runs long enough to drift far,
 so the misfit stays close to quadratic in the parameters; the defects vanish as the
 fit converges. The segment offsets are nuisance unknowns, 9 per segment after the first;
-each affects only its own segment's residuals and two defects.
+each affects only its own segment's residuals and two defects, so the Jacobian is
+block-sparse and is formed segment by segment (``segment_value_and_jacobian``: per
+segment one tangent per parameter and per own offset, not one per unknown of the fit).
 
 Where the defects vanish exactly the segments join into one trajectory, and the
 multiple-shooting estimate is the single-shooting one; as a least-squares penalty they
@@ -39,6 +41,7 @@ import dataclasses
 import warnings
 from typing import NamedTuple
 
+import diffrax
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -96,7 +99,7 @@ def segment_setup(setup: rs.Setup, logs, model, segments: Segments):
     n_theta = setup.theta_start.shape[0]
     dtype = setup.theta_start.dtype
     offset_index = np.asarray(setup.offset_index)
-    rows, row_offsets, row_logs = [], [], []
+    rows, row_offsets, row_logs, row_columns = [], [], [], []
     position = n_theta
     by_log = {k: (g, i) for g, ks in enumerate(setup.group_logs) for i, k in enumerate(ks)}
     for k in sorted(by_log):
@@ -120,9 +123,11 @@ def segment_setup(setup: rs.Setup, logs, model, segments: Segments):
             )
             if j == 0:
                 row_offsets.append(offset_index[k])
+                row_columns.append(-1)
             else:
                 o = -np.ones(offset_index.shape[1], int)
                 o[used] = position + np.arange(len(used))
+                row_columns.append(position)
                 position += len(used)
                 row_offsets.append(o)
             row_logs.append((k, j))
@@ -159,6 +164,7 @@ def segment_setup(setup: rs.Setup, logs, model, segments: Segments):
         offsets_fitted=True,
         defects=tuple(defects),
         defect_plan=plan,
+        segment_columns=tuple(tuple(row_columns[r] for r in rows_) for rows_ in group_rows),
     ), row_logs
 
 
@@ -210,6 +216,88 @@ def failed_segments(errors, setup: rs.Setup, row_logs, labels) -> list[str]:
     return messages
 
 
+def segment_value_and_jacobian(x, setup: rs.Setup, sigma):
+    """The multiple-shooting residuals, their Jacobian ``∂r/∂x`` and the errors, as
+    ``_residuals._value_and_jacobian`` forms them by forward mode, segment by segment.
+
+    A segment's residuals, and its state signals at its end and at its start, depend only
+    on the single-shooting unknowns θ and the segment's own offsets ``s_k``. So each
+    segment's Jacobian is one ``jax.jacfwd`` over (θ, ``s_k``), ``n_θ + 9`` tangent
+    integrations vmapped over the segments, where a ``jacfwd`` over all of x carries a
+    tangent per unknown (``n_θ`` plus 9 per segment after each log's first) through every
+    segment. The whole Jacobian is assembled block-sparse: a segment's residual rows hold
+    its θ block and its ``s_k`` block (in ``s_k``'s columns, ``Setup.segment_columns``), a
+    defect ``d_k = x_k(t_{k+1}) − x_{k+1}(t_{k+1})`` segment k's end Jacobian less
+    segment k + 1's start Jacobian (in ``s_{k+1}``'s columns ``−diag(scale)``: the start
+    is the logged value plus the offset), over the defect's scale. Forward mode
+    (``diffrax.ForwardMode``) only.
+    """
+    n_used = len(setup.defect_plan)
+    columns = [np.asarray(c, int) for c in setup.segment_columns]
+    n_own = n_used * sum(int(np.sum(c >= 0)) for c in columns)
+    n_theta = x.shape[0] - n_own
+    theta_start, theta_scale = setup.theta_start[:n_theta], setup.scale[:n_theta]
+    defect_scale = rs.defect_scale(setup, sigma)
+
+    def segment(x_theta, x_own, data, index, column, own_start, own_scale):
+        theta = theta_start + theta_scale * x_theta
+        model, wind = rs.model_and_wind(setup, theta)
+        # The row's offsets: θ's where its index is a single-shooting one, else its own.
+        z = jnp.concatenate([theta, own_start + own_scale * x_own])
+        local = jnp.where(index >= n_theta, n_theta + index - column, index)
+        offsets = jnp.where(index >= 0, z[jnp.clip(local, 0, None)], 0.0)
+        e, success, end, start = rs.row_errors(setup, model, wind, theta, data, offsets)
+        r = data.weight * e / sigma
+        r = jnp.where(jnp.isfinite(r), r, rs.FAILED).reshape(-1)
+        return (r, end, start), ((r, end, start), e, success)
+
+    jacobian = jax.jacfwd(segment, argnums=(0, 1), has_aux=True)
+    x_theta = x[:n_theta]
+    pairs = setup.defects or ((),) * len(setup.groups)
+    values, blocks, defect_values, defect_blocks, errs, ok = [], [], [], [], [], []
+    for data, rows, cols, pair in zip(setup.groups, setup.group_logs, columns, pairs, strict=True):
+        own = np.where(cols >= 0, cols, 0)[:, None] + np.arange(n_used)
+        # Where each row's own offsets go among the segment columns (none: a log's first).
+        place = np.zeros((cols.size, n_used, n_own))
+        for a in np.flatnonzero(cols >= 0):
+            place[a, np.arange(n_used), cols[a] - n_theta + np.arange(n_used)] = 1.0
+        place = jnp.asarray(place, x.dtype)
+        args = (
+            x[own],
+            data,
+            setup.offset_index[jnp.asarray(rows)],
+            jnp.asarray(cols),
+            setup.theta_start[own],
+            setup.scale[own],
+        )
+        if len(rows) == 1:  # no vmap: a batched while loop selects on every carry
+            jac, aux = jacobian(x_theta, *jax.tree.map(lambda a: a[0], args))
+            jac, aux = jax.tree.map(lambda a: a[None], (jac, aux))
+        else:
+            jac, aux = jax.vmap(jacobian, in_axes=(None, 0, 0, 0, 0, 0, 0))(x_theta, *args)
+        ((jr_theta, jr_own), (jend_theta, jend_own), (jstart_theta, jstart_own)) = jac
+        (r, end, start), e, success = aux
+        own_cols = jnp.einsum("rnu,ruc->rnc", jr_own, place)
+        blocks.append(jnp.concatenate([jr_theta, own_cols], axis=-1).reshape(r.size, -1))
+        values.append(r.reshape(-1))
+        errs.append(e)
+        ok.append(success)
+        if pair:
+            a, b = (np.asarray(i) for i in zip(*pair, strict=True))
+            d = rs.wrapped_defects(setup, end[a] - start[b]) / defect_scale
+            finite = jnp.isfinite(d)
+            j_own = jnp.einsum("pdu,puc->pdc", jend_own[a], place[a]) - jnp.einsum(
+                "pdu,puc->pdc", jstart_own[b], place[b]
+            )
+            j = jnp.concatenate([jend_theta[a] - jstart_theta[b], j_own], axis=-1)
+            j = jnp.where(finite[..., None], j / defect_scale[:, None], 0.0)
+            defect_values.append(jnp.where(finite, d, rs.FAILED).reshape(-1))
+            defect_blocks.append(j.reshape(d.size, -1))
+    r = jnp.concatenate(values + defect_values)
+    j = jnp.concatenate(blocks + defect_blocks, axis=0)
+    return r, j, (errs, jnp.all(jnp.concatenate(ok)))
+
+
 def shooting_stage(
     setup: rs.Setup,
     logs,
@@ -230,12 +318,14 @@ def shooting_stage(
     ms, row_logs = segment_setup(setup, logs, model, segments)
     check_segment_starts(ms, row_logs, labels)
     dtype = setup.theta_start.dtype
+    forward = isinstance(setup.adjoint, diffrax.ForwardMode)
+    jacobian = segment_value_and_jacobian if forward else None
     x = jnp.zeros(ms.theta_start.shape[0], dtype)
     iterations = 0
     errors = None
     for _ in range(noise_rounds):
         x, _, steps, _, _, errors, _ = rs.solve_least_squares(
-            x, ms, jnp.asarray(sigma, dtype), solver, max_iterations
+            x, ms, jnp.asarray(sigma, dtype), solver, max_iterations, jacobian
         )
         iterations += int(steps)
         new_sigma, estimated = _noise_std(ms, errors)
