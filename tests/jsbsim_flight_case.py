@@ -131,6 +131,8 @@ def fly_jsbsim(case, model, rate, ic, commands, times, offsets, duration, sample
         fdm[k] = v
     if not fdm.run_ic():
         raise RuntimeError(f"JSBSim's run_ic failed for {case.name}")
+    if not case.powered and commands.get("propulsion/set-running") == -1:
+        fdm["propulsion/set-running"] = -1  # after run_ic too: before it, a c182's does not start
     if case.powered:
         fdm["simulation/do_simple_trim"] = 0
     fdm.run()
