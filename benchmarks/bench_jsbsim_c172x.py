@@ -35,7 +35,8 @@ ALTITUDE = jc.ALTITUDE_FT * jc.FT  # m, the shear's reference altitude
 LENGTH_SCALE = 1750.0 * jc.FT  # MIL-HDBK-1797 L_u, m
 KAPPA_RANGE = (0.05, 20.0)  # wavelengths 67 km down to 168 m
 AMPLITUDES = (0.1, 0.2, 0.2)  # elevator, aileron, rudder offsets (as jsbsim_flights.py)
-SOLVERS = {"tsit5": ja.UnrolledTsit5, "kvaerno5": diffrax.Kvaerno5, "kvaerno3": diffrax.Kvaerno3}
+SOLVERS = {"tsit5": ja.UnrolledTsit5, "tsit5-loop": diffrax.Tsit5, "kvaerno5": diffrax.Kvaerno5,
+           "kvaerno3": diffrax.Kvaerno3}  # fmt: skip
 
 
 def parse_args(argv=None):
@@ -63,6 +64,14 @@ def parse_args(argv=None):
         default=100.0,
         help="tracking gain of the differentiated flight (one of --gains)",
     )
+    p.add_argument("--grad-solver", choices=tuple(SOLVERS), default="tsit5-loop",
+                   help="the gradient's solver (tsit5-loop: diffrax.Tsit5)")  # fmt: skip
+    p.add_argument("--grad-checkpoints", type=int,
+                   help="RecursiveCheckpointAdjoint checkpoints (150 per s + 64)")  # fmt: skip
+    p.add_argument("--gradient-only", action="store_true",
+                   help="only the gradient (no JSBSim, accuracy, throughput)")  # fmt: skip
+    p.add_argument("--xla-defaults", action="store_true",
+                   help=f"keep XLA's default CPU code generation (not {FAST_COMPILE})")  # fmt: skip
     p.add_argument("--rounds", type=int, default=2, help="interleaved forward/gradient rounds")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--json", metavar="PATH")
@@ -128,16 +137,17 @@ def flight(s, gain, start, fdm, origin) -> Flight:
     values = {k: jnp.asarray(v) for k, v in trim.items()}
     values.update({k: jnp.asarray(trim[k] + d) for k, d in offsets.items()})
     controls = ja.controls.Schedule(times, values)
-    explicit = s.solver == "tsit5"
+    explicit = s.solver.startswith("tsit5") or s.grad_solver.startswith("tsit5")
     # An explicit solver's step is bounded to about 3/k by the tracking gain k.
     max_steps = int(s.duration * gain) + 16384 if explicit else 16384
     return Flight(model, y0, controls, gain, max_steps, kinematic)
 
 
-def simulate(f: Flight, s, wind, ts=None, adjoint=None):
+def simulate(f: Flight, s, wind, ts=None, adjoint=None, solver=None):
     kw = dict(adjoint=adjoint) if adjoint is not None else {}
+    solver = SOLVERS[s.solver]() if solver is None else solver
     return ja.simulate(f.model, f.start(wind), t1=s.duration, ts=ts, wind=wind, controls=f.controls,
-                       rtol=s.tol, atol=s.tol, solver=SOLVERS[s.solver](), throw=False,
+                       rtol=s.tol, atol=s.tol, solver=solver, throw=False,
                        max_steps=f.max_steps, **kw)  # fmt: skip
 
 
@@ -274,30 +284,54 @@ def table_filter(aero):
 
 
 def gradient(s, f: Flight, winds) -> dict:
-    """``jax.grad`` (default adjoint: ``RecursiveCheckpointAdjoint``) of the mean squared
-    pitch deviation from the start over samples every second w.r.t. every aero table value,
-    vmapped over winds, against the same loss forward; one component against a central
-    finite difference."""
+    """``jax.grad`` of the mean squared pitch deviation from the start over samples every
+    second w.r.t. every aero table value, vmapped over winds, against the same loss
+    forward (both with ``--grad-solver`` and ``RecursiveCheckpointAdjoint(checkpoints=
+    --grad-checkpoints)``); compile and run timed apart; the first flight's gradient
+    against a central difference along one random direction of all the values.
+
+    The solver is diffrax's ``Tsit5`` (its stage loop), not the unrolled one of the
+    throughput runs: the reverse pass holds every stage's vector field and its
+    derivative, so seven unrolled stages make a program that did not compile in 17 min
+    (nor in 10 min for a 1-s flight), where one loop body compiles in 2-4 min."""
     aero = f.model.aircraft.aero
     params, static = eqx.partition(aero, table_filter(aero))
     count = int(sum(np.size(x) for x in jax.tree.leaves(params)))
     leaves_n = len(jax.tree.leaves(params))
     ts = jnp.arange(1, int(round(s.duration)) + 1, dtype=float)
-    theta0 = ja.simulate(f.model, f.y0, t1=1e-3, controls=f.controls).euler[0, 1]
+    theta0 = float(f.kinematic["euler"][1])  # JSBSim's pitch at the start
+    solver = SOLVERS[s.grad_solver]()
+    checkpoints = s.grad_checkpoints or int(s.duration * 150) + 64  # ~100 steps/s at k = 100
+    adjoint = diffrax.RecursiveCheckpointAdjoint(checkpoints=checkpoints)
 
     def loss(p, wind):
         m = eqx.tree_at(lambda m: m.aircraft.aero, f.model, eqx.combine(p, static))
-        tr = simulate(dataclasses.replace(f, model=m), s, wind, ts=ts)
+        tr = simulate(dataclasses.replace(f, model=m), s, wind, ts=ts, adjoint=adjoint,
+                      solver=solver)  # fmt: skip
+        return jnp.mean((tr.euler[:, 1] - theta0) ** 2), tr.stats["num_steps"]
+
+    value = lambda p, w: loss(p, w)[0]
+
+    def fd_value(p, wind):  # the loss at rtol = atol = FD_SOLVE_TOL, adjoint unused
+        m = eqx.tree_at(lambda m: m.aircraft.aero, f.model, eqx.combine(p, static))
+        tight = dataclasses.replace(f, model=m, max_steps=4 * f.max_steps)  # ~6x the steps
+        tr = simulate(tight, s._replace(tol=FD_SOLVE_TOL), wind, ts=ts, solver=solver)
         return jnp.mean((tr.euler[:, 1] - theta0) ** 2)
 
-    out = dict(parameters=count, leaves=leaves_n, runs=[])
+    out = dict(parameters=count, leaves=leaves_n, runs=[], solver=s.grad_solver,
+               checkpoints=checkpoints)  # fmt: skip
+    print(f"  {count} values in {leaves_n} arrays; {s.grad_solver}, RecursiveCheckpoint"
+          f"Adjoint(checkpoints={checkpoints}); {h.uptime()}", flush=True)  # fmt: skip
     for n in s.grad_sizes:
         w = h.take(winds, slice(0, n))
         w = h.shard_batch(w)[0]
         batched = lambda fn: jax.jit(jax.vmap(fn, in_axes=(None, 0)))
         fwd, fwd_c = h.compile_timed(batched(loss), params, w)
-        grd, grd_c = h.compile_timed(batched(jax.grad(loss)), params, w)
-        jax.block_until_ready((fwd(params, w), grd(params, w)))
+        print(f"  N = {n}: forward compiled in {fwd_c:.0f} s; {h.uptime()}", flush=True)
+        grd, grd_c = h.compile_timed(batched(jax.grad(value)), params, w)
+        print(f"  N = {n}: gradient compiled in {grd_c:.0f} s; {h.uptime()}", flush=True)
+        steps = np.asarray(jax.block_until_ready(fwd(params, w))[1])
+        jax.block_until_ready(grd(params, w))
         thunks = {"fwd": lambda f=fwd, w=w: f(params, w), "grad": lambda g=grd, w=w: g(params, w)}
         timed = h.interleaved(thunks, s.rounds)
         fwd_s, grd_s = (min(x.seconds for x in timed[k]) for k in ("fwd", "grad"))
@@ -305,27 +339,50 @@ def gradient(s, f: Flight, winds) -> dict:
         finite = bool(all(np.isfinite(np.asarray(x)).all() for x in jax.tree.leaves(g)))
         out["runs"].append(dict(n=n, forward_s=fwd_s, grad_s=grd_s, ratio=grd_s / fwd_s,
                                 forward_compile_s=fwd_c, grad_compile_s=grd_c,
-                                finite=finite))  # fmt: skip
+                                steps_max=int(steps.max()), finite=finite))  # fmt: skip
         print(f"  N = {n}: forward {fwd_s:.3f} s, gradient {grd_s:.3f} s -> {grd_s / fwd_s:.2f}x"
-              f" (compile {fwd_c:.0f} s / {grd_c:.0f} s); finite {finite}", flush=True)  # fmt: skip
+              f" (compile {fwd_c:.0f} s / {grd_c:.0f} s); steps {steps.max()} max (of "
+              f"{checkpoints} checkpoints); finite {finite}; {h.uptime()}", flush=True)  # fmt: skip
+        if steps.max() > checkpoints:
+            print(f"  (more steps than checkpoints: --grad-checkpoints {steps.max()} would "
+                  "recompute less)", flush=True)  # fmt: skip
         if n == s.grad_sizes[0]:
             g1 = jax.tree.map(lambda x: np.asarray(x[0]), g)
             out["nonzero"] = int(sum(np.count_nonzero(x) for x in jax.tree.leaves(g1)))
-            out["fd"] = finite_difference(loss, params, h.take(winds, 0), g1)
+            out["fd"] = finite_difference(fd_value, params, h.take(winds, 0), g1, s.seed)
+            fd = out["fd"]
+            print(f"  finite difference along a random direction: grad·d {fd['ad']:.6e}, "
+                  f"central difference {fd['fd']:.6e} (step {fd['eps']:g}, flights at "
+                  f"rtol = atol = {FD_SOLVE_TOL:g}), relative "
+                  f"difference {fd['rel']:.2e} (tolerance {FD_TOLERANCE:g}); "
+                  f"{h.uptime()}", flush=True)  # fmt: skip
     return out
 
 
-def finite_difference(loss, params, wind, g) -> dict:
-    """The largest gradient component against a central difference of the loss."""
+#: The directional finite difference's tolerance on |grad·d − FD| / |FD|. The difference
+#: is taken of flights solved at rtol = atol = FD_SOLVE_TOL: at the gradient's 1e-6 the
+#: adaptive steps' noise in the loss (~1e-6 of the pitch deviation) swamps a central
+#: difference of a random direction's small slope (3-s flight: 13 % at ε = 1e-3, 60 % at
+#: 1e-4); what remains is the O(ε²) term and the gradient's own discretisation error
+#: (1e-6 solve).
+FD_TOLERANCE = 1e-2
+FD_SOLVE_TOL = 1e-10
+
+
+def finite_difference(value, params, wind, g, seed, eps=1e-3) -> dict:
+    """``grad · d`` against ``(L(p + ε d) − L(p − ε d)) / 2ε`` along one random direction
+    ``d`` of all the values, each component a standard normal times the value's magnitude
+    (at least 1e-3): every value moves by about ``ε`` of itself. ``value``: the loss,
+    solved more tightly than the gradient's (``FD_SOLVE_TOL``)."""
     flat, unravel = jax.flatten_util.ravel_pytree(params)
     gflat = jax.flatten_util.ravel_pytree(g)[0]
-    j = int(np.argmax(np.abs(gflat)))
-    x = float(flat[j])
-    eps = 1e-3 * max(abs(x), 1e-2)
-    f = jax.jit(lambda v: loss(unravel(flat.at[j].set(v)), wind))
-    fd = (float(f(x + eps)) - float(f(x - eps))) / (2 * eps)
-    ad = float(gflat[j])
-    return dict(index=j, value=x, eps=eps, ad=ad, fd=fd, rel=abs(ad - fd) / max(abs(fd), 1e-300))
+    d = jax.random.normal(jax.random.key(seed + 1), flat.shape, flat.dtype)
+    d = d * jnp.maximum(jnp.abs(flat), 1e-3)
+    f = jax.jit(lambda e: value(unravel(flat + e * d), wind))
+    fd = (float(f(eps)) - float(f(-eps))) / (2 * eps)
+    ad = float(gflat @ d)
+    rel = abs(ad - fd) / max(abs(fd), 1e-300)
+    return dict(eps=eps, ad=ad, fd=fd, rel=rel, ok=rel <= FD_TOLERANCE)
 
 
 # -- the script ---------------------------------------------------------------------------
@@ -337,11 +394,16 @@ def measure(s) -> dict:
           f"{len(jax.devices())} XLA devices; {h.uptime()}", flush=True)  # fmt: skip
     start, fdm = jc.start_state(1200)
     origin = (start["position/lat-geod-rad"], start["position/long-gc-rad"])
-    flights = {g: flight(s, g, start, fdm, origin) for g in s.gains}
+    gains = [s.grad_gain] if s.gradient_only else s.gains
+    flights = {g: flight(s, g, start, fdm, origin) for g in gains}
     n_max = max(s.sizes + s.high_gain_sizes + s.grad_sizes + [s.jsbsim_flights, s.compare])
     winds, sigma = wind_batch(s, n_max)
     print(f"wind: shear + von Kármán turbulence σ = {sigma:.2f} m/s, {s.modes} modes", flush=True)
-    res = dict(sigma=sigma)
+    res = dict(sigma=sigma, throughput=[], paired={})
+    if s.gradient_only:
+        print(f"\n== Gradient w.r.t. every aero table value, k = {s.grad_gain:g}/s ==", flush=True)
+        res["gradient"] = gradient(s, flights[s.grad_gain], winds)
+        return res
     with jc.pool(ncores, rates=(120, 1200)) as pool:
         jc.run_pass(pool, jsbsim_tasks(s, winds, range(ncores), 120, 0, origin), ncores)  # warm
         t = time.perf_counter()
@@ -407,18 +469,32 @@ def report(s, res) -> None:
     gr = res.get("gradient")
     if gr:
         print(f"  gradient: {gr['parameters']} table values in {gr['leaves']} arrays, "
-              f"{gr['nonzero']} with a nonzero derivative")  # fmt: skip
+              f"{gr['nonzero']} with a nonzero derivative; {gr['solver']}, "
+              f"RecursiveCheckpointAdjoint(checkpoints={gr['checkpoints']})")  # fmt: skip
         for r in gr["runs"]:
             ok = r["ratio"] <= 5
             print(f"  [{'PASS' if ok else 'FAIL'}] N = {r['n']}: gradient / forward = "
-                  f"{r['ratio']:.2f} (target <= 5)")  # fmt: skip
+                  f"{r['ratio']:.2f} (target <= 5): run {r['grad_s']:.3f} s / "
+                  f"{r['forward_s']:.3f} s, compile {r['grad_compile_s']:.0f} s / "
+                  f"{r['forward_compile_s']:.0f} s")  # fmt: skip
         fd = gr["fd"]
-        print(f"  finite difference, component {fd['index']} (value {fd['value']:.4g}, step "
-              f"{fd['eps']:.2g}): grad {fd['ad']:.6e}, central difference {fd['fd']:.6e}, "
-              f"relative difference {fd['rel']:.2e}")  # fmt: skip
+        print(f"  [{'PASS' if fd['ok'] else 'FAIL'}] finite difference along a random "
+              f"direction (step {fd['eps']:g}): grad·d {fd['ad']:.6e}, central difference "
+              f"{fd['fd']:.6e}, relative difference {fd['rel']:.2e} (tolerance "
+              f"{FD_TOLERANCE:g})")  # fmt: skip
+
+
+#: XLA's CPU compiler with its classic (non-"fusion emitter") code generation, as
+#: tests/conftest.py sets it: the gradient's program (3-s flight, diffrax.Tsit5) compiles
+#: in 50 s with it against 79 s without, and runs in 0.38 s against 0.50 s (2 shared
+#: cores, load 3-5; tracing, 55-60 s, is the same).
+FAST_COMPILE = "--xla_cpu_use_fusion_emitters=false"
 
 
 def configure(s) -> None:
+    flags = os.environ.get("XLA_FLAGS", "")
+    if not s.xla_defaults and FAST_COMPILE.split("=")[0] not in flags:
+        os.environ["XLA_FLAGS"] = f"{flags} {FAST_COMPILE}".strip()  # before the backend starts
     h.configure_jax()
 
 
