@@ -37,6 +37,15 @@ import equinox._errors  # noqa: E402
 import jax  # noqa: E402
 import pytest  # noqa: E402
 
+if equinox._errors.EQX_ON_ERROR != os.environ["EQX_ON_ERROR"]:  # imported before this file
+    import warnings
+
+    warnings.warn(
+        f"equinox was imported before tests/conftest.py set EQX_ON_ERROR: the tests run with "
+        f"{equinox._errors.EQX_ON_ERROR!r}, and programs with host callbacks are not cached.",
+        stacklevel=1,
+    )
+
 jax.config.update("jax_enable_x64", True)
 
 # Share compiled code between tests, test runs and CI runs on the same machine: JAX's
