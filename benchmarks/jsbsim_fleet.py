@@ -153,15 +153,5 @@ def report(s, res) -> None:
     print(f"\n{len(res)} aircraft, K = {s.k:g}: {summary}")
 
 
-def main() -> int:
-    s = parse_args()
-    h.configure_jax(1)
-    res = measure(s)
-    report(s, res)
-    print(f"\n{h.uptime()}", flush=True)
-    h.write_json(s.json, res, s)
-    return 0
-
-
 if __name__ == "__main__":
-    sys.exit(main())
+    h.main(parse_args, measure, report, configure=lambda s: h.configure_jax(1))
