@@ -99,6 +99,13 @@ def _record_peak(name: str, seconds: float) -> None:
 #: last test of a file, and (``_RELEASE_WITHIN_FILE_GB``) after any test.
 _RELEASE_ABOVE_GB = 1.2
 _RELEASE_WITHIN_FILE_GB = 1.45
+#: Within a file, a release also needs this much growth (GB) over what the worker held
+#: right after its last release: where that floor is itself above 1.45 GB (late in the
+#: suite, with programs read back from the persistent cache), releasing after every test
+#: gains nothing and recompiles everything (measured: tests/test_daveml.py 10.7 s alone,
+#: 314 s as the last file of a CI run, releasing after each of its 69 tests).
+_RELEASE_GROWTH_GB = 0.25
+_floor_gb = [0.0]
 
 
 def _release() -> None:
@@ -109,6 +116,7 @@ def _release() -> None:
             ctypes.CDLL("libc.so.6").malloc_trim(0)
         except (OSError, AttributeError):  # not glibc (e.g. musl): nothing to trim
             pass
+    _floor_gb[0] = _resident_gb()
 
 
 def _path(item) -> str:
@@ -141,7 +149,8 @@ def pytest_runtest_teardown(item, nextitem):
         return
     resident = _resident_gb()
     last_of_file = nextitem is None or _path(nextitem) != _path(item)
-    if resident > _RELEASE_WITHIN_FILE_GB or (last_of_file and resident > _RELEASE_ABOVE_GB):
+    within = max(_RELEASE_WITHIN_FILE_GB, _floor_gb[0] + _RELEASE_GROWTH_GB)
+    if resident > within or (last_of_file and resident > _RELEASE_ABOVE_GB):
         _release()
 
 
