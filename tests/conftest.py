@@ -136,12 +136,13 @@ def pytest_runtest_teardown(item, nextitem):
     glibc's ``malloc_trim`` returns the freed pages to the system, which plain ``free``
     keeps (measured on one 6-DoF file: 1.0 GB resident -> 0.44 GB with both, 0.78 GB with
     the trim alone). Within a file the tests share programs (fixtures, parametrised cases
-    of one flight), and a program with a host callback (``eqx.error_if``: every flight) is
-    never in the persistent cache, so a release there recompiles it from scratch: released
-    after every test above 1.2 GB (the previous rule; a worker's floor after a release is
-    1.1-1.4 GB late in the suite, so that was after nearly every test), the NESC DAVE-ML
-    cases 2-10 each recompiled the flight case 1 had compiled (test 10: 0.3 -> 32 s), and
-    each release itself took 1-2.5 s. ``JAXAERO_TEST_KEEP_COMPILED=1`` keeps everything
+    of one flight), and a release there makes the next test read them back from the
+    persistent cache, or compile them again where they are not in it (a ``runtime_errors``
+    test's, which hold host callbacks; any program on a cold cache): released after every
+    test above 1.2 GB (an earlier rule, when every flight held a callback; a worker's floor
+    after a release is 1.1-1.5 GB late in the suite, so that was after nearly every test),
+    the NESC DAVE-ML cases 2-10 each recompiled the flight case 1 had compiled (test 10:
+    0.3 -> 32 s), and each release itself took 1-2.5 s. Hence the growth condition below. ``JAXAERO_TEST_KEEP_COMPILED=1`` keeps everything
     (the baseline of ``benchmarks/bench_test_memory.py``).
     """
     yield

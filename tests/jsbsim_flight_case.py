@@ -187,22 +187,31 @@ def glide_trim(model, case):
     return ic, {"fcs/elevator-cmd-norm": float(x[1])}
 
 
+def ic_of(frame, rates: bool = True) -> dict:
+    """The ``ic/`` properties that put an aircraft at JSBSim's ``frame`` (a dict of its
+    properties: geodetic position in rad, true airspeed, α, β, Euler angles and, with
+    ``rates``, the Earth-relative body rates ``velocities/{p,q,r}-rad_sec``)."""
+    ic = {
+        "ic/geod-alt-ft": frame["position/geod-alt-ft"],
+        "ic/lat-geod-rad": frame["position/lat-geod-rad"],
+        "ic/long-gc-rad": frame["position/long-gc-rad"],
+        "ic/vt-fps": frame["velocities/vt-fps"],
+        "ic/alpha-rad": frame["aero/alpha-rad"],
+        "ic/beta-rad": frame["aero/beta-rad"],
+        "ic/theta-rad": frame["attitude/theta-rad"],
+        "ic/phi-rad": frame["attitude/phi-rad"],
+        "ic/psi-true-rad": frame["attitude/psi-rad"],
+    }
+    if rates:
+        ic.update({f"ic/{a}-rad_sec": frame[f"velocities/{a}-rad_sec"] for a in "pqr"})
+    return ic
+
+
 def start_state(model, start, trim):
     """jaxaero's state at JSBSim's start: flight state, inertial body rates, the FCS at rest
     for the commands (where it has no one-pass rest, ``model.rest_loop``: its states from
     JSBSim's component values, ``model.fcs_from_values``), the engines' states copied."""
-    ic = {
-        "ic/geod-alt-ft": start["position/geod-alt-ft"],
-        "ic/lat-geod-rad": start["position/lat-geod-rad"],
-        "ic/long-gc-rad": start["position/long-gc-rad"],
-        "ic/vt-fps": start["velocities/vt-fps"],
-        "ic/alpha-rad": start["aero/alpha-rad"],
-        "ic/beta-rad": start["aero/beta-rad"],
-        "ic/theta-rad": start["attitude/theta-rad"],
-        "ic/phi-rad": start["attitude/phi-rad"],
-        "ic/psi-true-rad": start["attitude/psi-rad"],
-    }
-    y0 = model.initial_state_from_jsbsim(ic, controls=trim)
+    y0 = model.initial_state_from_jsbsim(ic_of(start, rates=False), controls=trim)
     if model.rest_loop:  # no one-pass rest (the f16): the FCS states from JSBSim's values
         y0 = model.fcs_from_values(y0, start)
     omega = jnp.asarray([start[f"velocities/{a}i-rad_sec"] for a in "pqr"])

@@ -29,6 +29,7 @@ from jaxaero._frames import dcm_b_abar
 from jaxaero.jsbsim._functions import Environment
 
 jsbsim = pytest.importorskip("jsbsim")
+from jsbsim_flight_case import ic_of  # noqa: E402
 
 FT = 0.3048
 LINEAR = Path(__file__).resolve().parent / "jsbsim_linear" / "aircraft" / "linear" / "linear.xml"
@@ -378,19 +379,7 @@ def fly_f16_jsbsim(frames=240, every=40):
 
 
 def _state_of(model, frame, wind):
-    ic = {
-        "ic/geod-alt-ft": frame["position/geod-alt-ft"],
-        "ic/lat-geod-rad": frame["position/lat-geod-rad"],
-        "ic/long-gc-rad": frame["position/long-gc-rad"],
-        "ic/vt-fps": frame["velocities/vt-fps"],
-        "ic/alpha-rad": frame["aero/alpha-rad"],
-        "ic/beta-rad": frame["aero/beta-rad"],
-        "ic/theta-rad": frame["attitude/theta-rad"],
-        "ic/phi-rad": frame["attitude/phi-rad"],
-        "ic/psi-true-rad": frame["attitude/psi-rad"],
-        **{f"ic/{a}-rad_sec": frame[f"velocities/{a}-rad_sec"] for a in "pqr"},
-    }
-    return model.initial_state_from_jsbsim(ic, wind=wind)
+    return model.initial_state_from_jsbsim(ic_of(frame), wind=wind)
 
 
 def test_auxiliary_velocities_equal_jsbsim(quiet):
@@ -434,6 +423,29 @@ def test_calibrated_airspeed_equals_jsbsim_above_mach_one(quiet, mach):
     assert fdm.run_ic()
     vc = calibrated_airspeed_fps(fdm["velocities/mach"], fdm["atmosphere/P-psf"])
     np.testing.assert_allclose(vc * FPS_TO_KTS, fdm["velocities/vc-kts"], rtol=1e-12)
+
+
+@pytest.mark.parametrize(
+    ("altitude_ft", "vc_kts"), [(0.0, 120.0), (10000.0, 400.0), (30000.0, 500.0), (30000.0, 800.0)]
+)
+def test_calibrated_airspeed_start_equals_jsbsim(quiet, altitude_ft, vc_kts):
+    """``initial_state_from_jsbsim`` with ``ic/vc-kts`` starts at JSBSim's own true airspeed
+    for that calibrated one (``FGInitialCondition``: the standard day's sea level, and
+    Rayleigh's pitot formula where a Mach number exceeds 1: at 30 000 ft and 800 kt both
+    do). Tolerance 5e-6 relative: both invert the same formulas, but the two atmospheres
+    (US 1976 in SI here, in English units in JSBSim) differ in the pressure ratio to their
+    own sea level's by up to 4.2e-6 (at 30 000 ft; 1.3e-6 at 10 000 ft). Measured: 7e-13 at
+    sea level, 5e-7 at 10 000 ft, 1.6e-6 and 2.1e-6 at 30 000 ft; the subsonic formula this
+    replaced was 0.76 % off at 30 000 ft and 500 kt (local Mach 1.25)."""
+    model = ja.jsbsim.load("f16", **F16)
+    fdm = jsbsim.FGFDMExec(jsbsim.get_default_root_dir())
+    fdm.set_debug_level(0)
+    assert fdm.load_model("f16")
+    fdm["ic/h-sl-ft"], fdm["ic/vc-kts"] = altitude_ft, vc_kts
+    assert fdm.run_ic()
+    ic = {"ic/h-sl-ft": altitude_ft, "ic/vc-kts": vc_kts}
+    airspeed = float(model.initial_state_from_jsbsim(ic).airspeed)
+    np.testing.assert_allclose(airspeed / FT, fdm["velocities/vt-fps"], rtol=5e-6)
 
 
 def test_pilot_load_factors_equal_jsbsim(quiet):

@@ -36,6 +36,7 @@ from jaxaero.jsbsim._functions import Environment
 from jaxaero.jsbsim._piston import AIR_READS
 
 jsbsim = pytest.importorskip("jsbsim")
+from jsbsim_flight_case import ic_of  # noqa: E402
 
 FT = 0.3048
 KT = 1.6878098571011957  # ft/s
@@ -224,7 +225,7 @@ def test_trim_equals_jsbsim_trim(jsbsim_trim, model):
 
 SIGNALS = [P + "propeller-rpm", P + "thrust-lbs", "velocities/vt-fps", "aero/alpha-rad"]
 _STATE = (
-    "position/geod-alt-ft", "position/lat-geod-deg", "position/long-gc-deg", "velocities/vt-fps",
+    "position/geod-alt-ft", "position/lat-geod-rad", "position/long-gc-rad", "velocities/vt-fps",
     "aero/alpha-rad", "aero/beta-rad", "attitude/theta-rad", "attitude/phi-rad",
     "attitude/psi-rad", "velocities/p-rad_sec", "velocities/q-rad_sec", "velocities/r-rad_sec",
     P + "propeller-rpm", P + "map-pa",
@@ -260,13 +261,7 @@ def test_throttle_step_equals_jsbsim(jsbsim_trim, root, model):
                 out.append([fdm[n] for n in SIGNALS])
         rows[rate] = np.array(out)
     s = starts[1200]
-    ic = {"ic/geod-alt-ft": s["position/geod-alt-ft"], "ic/vt-fps": s["velocities/vt-fps"]}
-    ic.update({"ic/lat-geod-deg": s["position/lat-geod-deg"]})
-    ic.update({"ic/long-gc-deg": s["position/long-gc-deg"]})
-    for a in ("alpha", "beta", "theta", "phi"):
-        ic[f"ic/{a}-rad"] = s[f"{'aero' if a in ('alpha', 'beta') else 'attitude'}/{a}-rad"]
-    ic["ic/psi-true-rad"] = s["attitude/psi-rad"]
-    ic.update({f"ic/{a}-rad_sec": s[f"velocities/{a}-rad_sec"] for a in "pqr"})
+    ic = ic_of(s)
     y0 = model.initial_state_from_jsbsim(ic, controls=commands)
     engine = jnp.asarray([s[P + "propeller-rpm"], s[P + "map-pa"]])
     y0 = dataclasses.replace(y0, engine={**y0.engine, "engines": {"propulsion/engine": engine}})

@@ -30,6 +30,7 @@ from jaxaero.jsbsim._functions import Environment
 from jaxaero.jsbsim._piston import AIR_READS
 
 jsbsim = pytest.importorskip("jsbsim")
+from jsbsim_flight_case import ic_of  # noqa: E402
 
 FT = 0.3048
 SHIPPED = Path(jsbsim.get_default_root_dir())
@@ -168,7 +169,7 @@ COMMANDS = {"fcs/throttle-cmd-norm": 0.6, "fcs/advance-cmd-norm": 0.7, "fcs/mixt
 STEPS = ((0.5, "fcs/throttle-cmd-norm", 1.0), (1.5, "fcs/advance-cmd-norm", 1.0))
 SIGNALS = [P + "propeller-rpm", P + "blade-angle", P + "thrust-lbs"]
 _STATE = (
-    "position/geod-alt-ft", "position/lat-geod-deg", "position/long-gc-deg", "velocities/vt-fps",
+    "position/geod-alt-ft", "position/lat-geod-rad", "position/long-gc-rad", "velocities/vt-fps",
     "aero/alpha-rad", "aero/beta-rad", "attitude/theta-rad", "attitude/phi-rad",
     "attitude/psi-rad", "velocities/p-rad_sec", "velocities/q-rad_sec", "velocities/r-rad_sec",
     P + "propeller-rpm", P + "map-pa", P + "blade-angle",
@@ -258,13 +259,7 @@ def test_throttle_and_lever_steps_equal_jsbsim(jsbsim_flights, c182):
     start, fine, _, _ = jsbsim_flights[1200]
     coarse = jsbsim_flights[120][1]
     s = start
-    ic = {"ic/geod-alt-ft": s["position/geod-alt-ft"], "ic/vt-fps": s["velocities/vt-fps"]}
-    ic.update({"ic/lat-geod-deg": s["position/lat-geod-deg"]})
-    ic.update({"ic/long-gc-deg": s["position/long-gc-deg"]})
-    for a in ("alpha", "beta", "theta", "phi"):
-        ic[f"ic/{a}-rad"] = s[f"{'aero' if a in ('alpha', 'beta') else 'attitude'}/{a}-rad"]
-    ic["ic/psi-true-rad"] = s["attitude/psi-rad"]
-    ic.update({f"ic/{a}-rad_sec": s[f"velocities/{a}-rad_sec"] for a in "pqr"})
+    ic = ic_of(s)
     y0 = c182.initial_state_from_jsbsim(ic, controls=COMMANDS)
     engine = jnp.asarray([s[P + n] for n in ("propeller-rpm", "map-pa", "blade-angle")])
     y0 = dataclasses.replace(y0, engine={**y0.engine, "engines": {"propulsion/engine": engine}})

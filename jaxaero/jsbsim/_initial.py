@@ -10,10 +10,14 @@ from pathlib import Path
 import jax.numpy as jnp
 
 from .._frames import dcm_from_quat_normalized, matvec3, quat_from_euler
+from ..atmosphere import P_SEA_LEVEL, T_SEA_LEVEL
+from ..atmosphere._atmosphere import GAMMA, R_AIR
+from ._auxiliary import mach_from_impact_pressure, pitot_total_pressure
 from ._xml import convert, fail, number, read_xml
 
 FT = 0.3048
 KT_FPS = 1.6878098571  # JSBSim's kts -> ft/s
+_SPEED_OF_SOUND_SL = math.sqrt(GAMMA * R_AIR * T_SEA_LEVEL)  # m/s, the standard day's
 DEG = math.pi / 180.0
 
 #: Elements of a version-1 JSBSim initialisation file -> (ic/ property, JSBSim unit).
@@ -111,14 +115,14 @@ def _get(ic: dict, base: str, default=None):
 
 
 def _true_airspeed_from_calibrated(model, vc_kts, altitude):
-    """True airspeed (m/s) of a calibrated one (subsonic, isentropic), at the model's
-    atmosphere."""
-    sea = model.atmosphere(jnp.zeros(()))
+    """True airspeed (m/s) of a calibrated one at the model's atmosphere, as
+    ``FGAuxiliary::MachFromVcalibrated``: the impact pressure that ``vc`` gives on the
+    standard day at sea level (U.S. 1976, in SI; Rayleigh's pitot formula above Mach 1),
+    then the Mach number with that impact pressure at the local static pressure."""
     air = model.atmosphere(altitude)
-    vc = vc_kts * KT_FPS * FT
-    qc = sea.pressure * ((1.0 + 0.2 * (vc / sea.speed_of_sound) ** 2) ** 3.5 - 1.0)
-    mach = jnp.sqrt(5.0 * ((qc / air.pressure + 1.0) ** (2.0 / 7.0) - 1.0))
-    return mach * air.speed_of_sound
+    mach_sl = vc_kts * KT_FPS * FT / _SPEED_OF_SOUND_SL
+    qc = pitot_total_pressure(mach_sl, P_SEA_LEVEL) - P_SEA_LEVEL
+    return mach_from_impact_pressure(qc, air.pressure) * air.speed_of_sound
 
 
 def initial_keywords(model, ic) -> dict:
