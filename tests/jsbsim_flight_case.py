@@ -107,13 +107,12 @@ def _row(fdm):
 
 
 def _engine_properties(model):
-    """JSBSim's names of each engine state: a piston's RPM and manifold pressure (and a
-    constant-speed propeller's blade angle), a turbine's N1 and N2."""
+    """JSBSim's names of each engine state: a piston's RPM and manifold pressure, a
+    turboprop's RPM and N1 (and a constant-speed propeller's blade angle: `state_names`),
+    a turbine's N1 and N2."""
     out = []
     for e in model.engines:
-        names = ("propeller-rpm", "map-pa") if hasattr(e, "propeller") else ("n1", "n2")
-        if hasattr(e, "propeller") and e.size == 3:  # the governor's blade angle
-            names += ("blade-angle",)
+        names = getattr(e, "state_names", ("n1", "n2"))
         out.append((e.prefix, tuple(f"{e.prefix}/{q}" for q in names)))
     return out
 

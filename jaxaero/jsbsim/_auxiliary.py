@@ -15,6 +15,7 @@ STD_SL_TEMPERATURE = 518.67
 R_AIR = 8.31432 / (1.8 * 0.3048**2) / 28.9645e-3
 GAMMA = 1.4
 STD_SL_SOUNDSPEED = math.sqrt(GAMMA * R_AIR * STD_SL_TEMPERATURE)  # ft/s
+STD_SL_DENSITY = STD_SL_PRESSURE / (R_AIR * STD_SL_TEMPERATURE)  # slug/ft³ (StdDaySLdensity)
 FPS_TO_KTS = 3600.0 * 0.3048 / 1852.0
 #: The accelerations the load factors are built from: JSBSim's names.
 PILOT_PROPERTIES = tuple(f"accelerations/n-pilot-{a}-norm" for a in "xyz")

@@ -38,6 +38,7 @@ from ._model import (
 from ._parse import Parsed, aircraft_file, parse
 from ._piston import Piston, PistonValue
 from ._propulsion import SpoolValue, Turbine, indexed, parse_engines
+from ._turboprop import TurboProp
 
 _RATE_WHY = (
     "the rate of {}, refused with load(..., alphadot='refuse'); alphadot='model' (the "
@@ -79,6 +80,9 @@ def _inputs_and_aliases(p: Parsed, definitions: dict, reads: dict):
     inputs.update({k: v for k, v in declared.items() if k not in produced})
     aliases = {}
     for s in SURFACES:
+        norm = f"fcs/{s}-pos-norm"  # FGFCS's own, 0 unless the FCS sets it
+        if norm in reads and norm not in produced:
+            inputs[norm] = 0.0
         rad, deg, mag = f"fcs/{s}-pos-rad", f"fcs/{s}-pos-deg", f"fcs/mag-{s}-pos-rad"
         if rad in produced:
             source = rad
@@ -95,9 +99,6 @@ def _inputs_and_aliases(p: Parsed, definitions: dict, reads: dict):
         if mag not in produced:
             aliases[mag] = Alias(rad, magnitude=True)
         del source
-        norm = f"fcs/{s}-pos-norm"
-        if norm in reads and norm not in produced:
-            inputs[norm] = 0.0
     if "gear/gear-pos-norm" in reads and "gear/gear-pos-norm" not in produced:
         inputs["gear/gear-pos-norm"] = 1.0  # JSBSim's default: gear down
     return inputs, aliases
@@ -123,7 +124,7 @@ def _fcs_definitions(p: Parsed) -> dict:
     return out
 
 
-_STATEFUL = (DynamicComponent, Turbine, SpoolValue, Piston, PistonValue)
+_STATEFUL = (DynamicComponent, Turbine, SpoolValue, Piston, PistonValue, TurboProp)
 
 
 def _engine_inputs(engines, definitions: dict, reads: dict, inputs: dict, aliases: dict):
@@ -171,9 +172,9 @@ def load(
       use them are dropped; ``"refuse"``: a file that reads them is refused.
     - ``without_propulsion``: if true, the ``<engine>``s are not read and the aircraft
       flies with no thrust (its tanks still weigh their initial contents); default false:
-      turbine engines with direct thrusters and piston engines with fixed-pitch,
-      variable-pitch and constant-speed propellers are modelled (see `JSBSimModel`), any
-      other engine or thruster is refused.
+      turbine engines with direct thrusters, and piston and turboprop engines with
+      fixed-pitch, variable-pitch and constant-speed propellers are modelled (see
+      `JSBSimModel`), any other engine or thruster is refused.
     - ``tracking_gain`` (1/s, default ``TRACKING_GAIN`` = 100): the gain ``k`` with which
       rate-limited actuators, kinematic transitions and hysteresis follow their target in
       continuous time (``x' = clip(k (v - x), -rate, rate)``; JSBSim limits per frame).
@@ -235,9 +236,14 @@ def load(
     pitch, ``CT_MACH``, ``CP_MACH``, ``ct_factor``, ``cp_factor``, ``gearratio``, ``ixx``,
     ``sense``, ``p_factor``; ``minpitch``, ``maxpitch``, and for constant speed ``minrpm``,
     ``maxrpm``, ``constspeed``: the governor, its lever ``fcs/advance-cmd-norm[i]`` an
-    input), the propeller RPM, manifold pressure and a governor's blade angle as states.
-    Turboprop, rocket and electric engines, feathering (an FCS that sets
-    ``fcs/feather-pos-norm[i]``), propellers on turbines, nozzles and rotors are refused
+    input), the propeller RPM, manifold pressure and a governor's blade angle as states;
+    ``turboprop_engine``s (``FGTurboProp``'s running engine: N1's lag, the power from
+    ``EnginePowerRPM_N1`` and ``EnginePowerVC``, ``maxpower``, the fuel flow from ``psfc``
+    and ``CombustionEfficiency_N1``; no torque limiter, reverse or start,
+    ``jaxaero.jsbsim._turboprop``) with the same propellers, the propeller RPM, N1 and a
+    governor's blade angle as states. Rocket and electric engines, feathering (an FCS that
+    sets ``fcs/feather-pos-norm[i]``), a turboprop's reverser (an FCS that sets
+    ``propulsion/engine[i]/reverser``), propellers on turbines, nozzles and rotors are refused
     (``load(..., without_propulsion=True)`` flies such an
     aircraft without thrust). Ground reactions are not read: in flight only (a gear's
     ``gear/unit[i]/WOW``, ``gear/wow`` are 0). Everything else (sensors outside the

@@ -55,6 +55,7 @@ from ._aerodynamics import (
 from ._auxiliary import (
     FPS_TO_KTS,
     PILOT_PROPERTIES,
+    STD_SL_DENSITY,
     calibrated_airspeed_fps,
     pilot_load_factors,
     pitot_total_pressure,
@@ -68,6 +69,7 @@ from ._functions import (
 from ._initial import initial_keywords
 from ._piston import Piston
 from ._propulsion import Turbine, density_altitude_ft, indexed
+from ._turboprop import TurboProp
 
 FT = 0.3048  # m
 SLUG = 14.593902937206364  # kg (= lbf s²/ft)
@@ -92,6 +94,8 @@ PILOT_COMMANDS = {
 #: FGFCS's surface positions: ``fcs/<s>-pos-rad`` and ``-deg`` are one value, ``mag-``
 #: its magnitude (``FGFCS::SetDePos``); ``-norm`` is separate.
 SURFACES = ("elevator", "left-aileron", "right-aileron", "rudder", "flap", "speedbrake", "spoiler")
+#: ``FGAtmosphere``'s Sutherland law: ``μ = β T^1.5/(S + T)`` (slug/(ft s), T in °R).
+SUTHERLAND_BETA, SUTHERLAND_T = 2.269690e-08, 198.72
 #: Flight-state properties `state_properties` supplies (JSBSim's names and units).
 STATE_PROPERTIES = (
     "aero/alpha-rad",
@@ -105,10 +109,13 @@ STATE_PROPERTIES = (
     "aero/ci2vel",
     "aero/h_b-mac-ft",
     "aero/h_b-cg-ft",
+    "aero/Re",
     "velocities/vt-fps",
     "velocities/mach",
     "velocities/vc-fps",
     "velocities/vc-kts",
+    "velocities/ve-fps",
+    "velocities/ve-kts",
     "velocities/vg-fps",
     "velocities/u-fps",
     "velocities/v-fps",
@@ -315,6 +322,14 @@ class JSBSimModel(AbstractModel):
     governed RPM, or the blade angle at an end of its range). Temperatures (CHT, EGT,
     oil) are not modelled (nothing in the thrust reads them; a file that does is refused
     at the read), nor superchargers or feathering (refused).
+
+    **Turboprop engines.** Each ``<engine>`` with a ``turboprop_engine`` and a ``propeller``
+    (`TurboProp`, equations in ``jaxaero.jsbsim._turboprop``) runs from the start; its
+    state is ``(RPM_p, N1)``, with a constant-speed propeller ``(RPM_p, N1, β)``: N1 follows
+    the throttle's target with ``n1idle_max_delay`` (JSBSim's per-frame ``ExpSeek``, exactly,
+    as an ODE), the power is ``EnginePowerRPM_N1 · EnginePowerVC`` up to ``maxpower``, and
+    the propeller is the piston engine's. Not modelled: the torque limiter
+    (``ielumaxtorque``), reverse, feathering, start and cut-off, the temperatures.
     """
 
     aircraft: Aircraft
@@ -380,9 +395,15 @@ class JSBSimModel(AbstractModel):
         v_k_b = rmatvec3(dcm_o_b, ctx.wind.velocity_o) / FT  # Earth-relative, ft/s
         v_k_o = ctx.wind.velocity_o / FT
         vc = calibrated_airspeed_fps(ctx.mach, ctx.air.pressure / (LBF / FT**2))
+        ve = jnp.sqrt(2.0 * qbar / STD_SL_DENSITY)  # FGAuxiliary's veas
+        t_r, rho = ctx.air.temperature * 1.8, ctx.air.density / (SLUG / FT**3)
+        kinematic_viscosity = SUTHERLAND_BETA * t_r**1.5 / (SUTHERLAND_T + t_r) / rho
         props.update({
             "velocities/vc-fps": vc,
             "velocities/vc-kts": vc * FPS_TO_KTS,
+            "velocities/ve-fps": ve,
+            "velocities/ve-kts": ve * FPS_TO_KTS,
+            "aero/Re": vt * m["metrics/cbarw-ft"] / kinematic_viscosity,
             "velocities/vg-fps": jnp.sqrt(v_k_o[0] ** 2 + v_k_o[1] ** 2),
             "velocities/u-fps": v_k_b[0],
             "velocities/v-fps": v_k_b[1],
@@ -424,7 +445,8 @@ class JSBSimModel(AbstractModel):
     def engines(self) -> tuple:
         """The engines (`Turbine`, `Piston`: each the definition of its ``thrust-lbs``), in
         order."""
-        found = [d for d in self.aircraft.aero.fcs.values() if isinstance(d, (Turbine, Piston))]
+        kinds = (Turbine, Piston, TurboProp)
+        found = [d for d in self.aircraft.aero.fcs.values() if isinstance(d, kinds)]
         return tuple(sorted(found, key=lambda e: e.index))
 
     @property

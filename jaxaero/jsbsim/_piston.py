@@ -261,11 +261,15 @@ class Piston(eqx.Module):
     def published(self) -> tuple:
         return tuple(n for n in PUBLISHED if not (self.pitch_set and n == "blade-angle"))
 
+    @property
+    def state_names(self) -> tuple:
+        """JSBSim's properties (short names) of the state, in order."""
+        return ("propeller-rpm", "map-pa", "blade-angle")[: self.size]
+
     def state_from_properties(self, given: dict):
         """The state from JSBSim's ``propeller-rpm``, ``map-pa`` (and a constant-speed
         propeller's ``blade-angle``) in ``given``."""
-        names = ("propeller-rpm", "map-pa", "blade-angle")[: self.size]
-        return jnp.stack([given[self.function(n)] for n in names])
+        return jnp.stack([given[self.function(n)] for n in self.state_names])
 
     # -- derived numbers (FGPiston's constructor) ---------------------------------------
     def _derived(self):
@@ -497,12 +501,14 @@ def _root(f, low, high):
 
 
 class PistonValue(eqx.Module):
-    """A published value ``name`` of the piston engine ``prefix`` (the engine, the
-    definition of ``<prefix>/thrust-lbs``, computes it)."""
+    """A published value ``name`` of the piston or turboprop engine ``prefix`` (the engine,
+    the definition of ``<prefix>/thrust-lbs``, computes it); ``from_state``: the names that
+    are the engine's state (read nothing with the state given)."""
 
     prefix: str = eqx.field(static=True)
     name: str = eqx.field(static=True)
     where: str = eqx.field(static=True)
+    from_state: tuple = eqx.field(static=True, default=_FROM_STATE)
 
     def __call__(self, env):
         return env.definitions[f"{self.prefix}/thrust-lbs"].evaluate(env)[self.name]
@@ -511,7 +517,7 @@ class PistonValue(eqx.Module):
         yield Property(f"{self.prefix}/thrust-lbs", 1.0, self.where)
 
     def output_reads(self):
-        return iter(()) if self.name in _FROM_STATE else self._engine_reads()
+        return iter(()) if self.name in self.from_state else self._engine_reads()
 
     def rest_reads(self):
         return self._engine_reads()

@@ -33,10 +33,10 @@ engine's own ``<location>``/``<orient>`` are ignored, as JSBSim ignores them.
 Engines are running from the start (JSBSim's ``propulsion/set-running = -1``): no
 start, spin-up, cut-off, stall or seizure phase, no starvation. Fuel burn is not modelled
 (``tsfc``, ``atsfc`` are read, the tanks weigh their initial contents throughout); water
-injection (``<injected>1``) is refused. Other engines (``turboprop_engine``,
-``rocket_engine``, ``electric_engine``, ``brushless_dc_motor``), thrusters (``nozzle``,
-``rotor``; a ``propeller`` on a turbine) are refused with the file, the element and its
-line.
+injection (``<injected>1``) is refused. Turboprop engines with their propellers are in
+``jaxaero.jsbsim._turboprop``. Other engines (``rocket_engine``, ``electric_engine``,
+``brushless_dc_motor``), thrusters (``nozzle``, ``rotor``; a ``propeller`` on a turbine)
+are refused with the file, the element and its line.
 """
 
 from __future__ import annotations
@@ -54,13 +54,12 @@ from ._aerodynamics import structural_to_body
 from ._fcs import STATE_KEY
 from ._functions import Function, Property, parse_function
 from ._piston import piston_engine
+from ._turboprop import turboprop_engine
 from ._xml import Node, convert, fail, number, read_xml, triplet
 
-SUPPORTED_ENGINES = frozenset({"turbine_engine", "piston_engine"})
-UNSUPPORTED_ENGINES = frozenset(
-    {"turboprop_engine", "rocket_engine", "electric_engine", "brushless_dc_motor"}
-)
-SUPPORTED_THRUSTERS = frozenset({"direct", "propeller"})  # a propeller on a piston engine
+SUPPORTED_ENGINES = frozenset({"turbine_engine", "piston_engine", "turboprop_engine"})
+UNSUPPORTED_ENGINES = frozenset({"rocket_engine", "electric_engine", "brushless_dc_motor"})
+SUPPORTED_THRUSTERS = frozenset({"direct", "propeller"})  # a propeller on a piston or turboprop
 UNSUPPORTED_THRUSTERS = frozenset({"nozzle", "rotor"})
 #: ``FGTurbine``'s numbers: element -> (field, default).
 _TURBINE_NUMBERS = {
@@ -461,14 +460,15 @@ def parse_engines(engines: list, folder: Path, root: Path | None, cg_in, fcs: se
             raise fail(
                 document,
                 f"the <{document.tag}> engine is not supported yet by jaxaero.jsbsim (only "
-                "turbine_engine, piston_engine); load(..., without_propulsion=True) flies the "
-                "aircraft without thrust.",
+                "turbine_engine, piston_engine, turboprop_engine); load(..., "
+                "without_propulsion=True) flies the aircraft without thrust.",
             )
         thruster_node = engine.find("thruster")
         if thruster_node is None:
             raise fail(engine, "an <engine> needs a <thruster> (JSBSim's too).")
-        if document.tag == "piston_engine":
-            unit, functions = piston_engine(
+        if document.tag in ("piston_engine", "turboprop_engine"):
+            build = piston_engine if document.tag == "piston_engine" else turboprop_engine
+            unit, functions = build(
                 document, i, engine, thruster_node, folder, root, cg_in, _document, fcs
             )
         else:
