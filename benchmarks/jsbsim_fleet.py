@@ -7,7 +7,9 @@ Per aircraft: ``load`` as it is (the c172x and f16 with the systems named in
 them), then one flight condition for all: 5 000 ft, the true airspeed at which its
 weight needs C_L = 0.5 (JSBSim's weight and wing area), wings level, no trim, controls at
 JSBSim's start (engines running at that throttle if it has any). JSBSim flies 1 s at
-120 and at 1 200 Hz; jaxaero flies the same second from JSBSim's start. Printed: whether
+120 and at 1 200 Hz; jaxaero flies the same second from JSBSim's start (its flight state,
+engine states and FCS states: without a trim JSBSim's filters and kinematics start from
+0, not at rest, ``tests/jsbsim_flight_case.start_state``). Printed: whether
 it loaded (else the reason, one line), the compile-and-run time, and per signal the
 largest ratio of jaxaero's error (against JSBSim's 1 200 Hz flight) to JSBSim's own
 120-vs-1 200 Hz difference; "PASS" where every signal is within ``K |120 − 1 200| +

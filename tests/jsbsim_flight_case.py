@@ -120,7 +120,8 @@ def _engine_properties(model):
 def fly_jsbsim(case, model, rate, ic, commands, times, offsets, duration, sample):
     """JSBSim at ``ic`` (trimmed by ``do_simple_trim`` if ``case.powered``, else with
     ``commands`` set) flown through the schedule; returns the start (one frame after the
-    trim or ``run_ic``: flight state, engine states), the start's commands and the samples
+    trim or ``run_ic``: flight state, engine states, the values `start_state` sets the FCS
+    states from), the start's commands and the samples
     every ``sample`` s. The commands are set before each frame to their value at its end."""
     fdm = _fdm(case.name, rate)
     for k, v in ic.items():
@@ -134,13 +135,27 @@ def fly_jsbsim(case, model, rate, ic, commands, times, offsets, duration, sample
         raise RuntimeError(f"JSBSim's run_ic failed for {case.name}")
     if not case.powered and commands.get("propulsion/set-running") == -1:
         fdm["propulsion/set-running"] = -1  # after run_ic too: before it, a c182's does not start
+        if any(hasattr(e, "ielu_max_torque") for e in model.engines):
+            # A turboprop's set-running spins it up at full throttle, which can leave its
+            # torque limiter (IELU, not modelled: jaxaero.jsbsim._turboprop) holding the
+            # throttle low; one frame with the throttles at 0 lets it go.
+            for k in commands:
+                if "throttle" in k:
+                    fdm[k] = 0.0
+            fdm.run()
+            for k, v in commands.items():
+                if k != "propulsion/set-running":  # once: it would spin them up again
+                    fdm[k] = v
     if case.powered:
         fdm["simulation/do_simple_trim"] = 0
     fdm.run()
     engines = [n for _, names in _engine_properties(model) for n in names]
-    # Where the FCS has no one-pass rest (the f16's g-loop), its states come from JSBSim.
-    fcs = model.fcs_value_properties if model.rest_loop else ()
-    start = {n: fdm[n] for n in _STATE + tuple(engines) + fcs}
+    start = {n: fdm[n] for n in _STATE + tuple(engines)}
+    for n in model.fcs_value_properties if model.dynamic else ():
+        try:
+            start[n] = fdm[n]
+        except KeyError:  # an input JSBSim does not have (e.g. an excluded system's)
+            start[n] = dict(model.input_defaults)[n]
     trim = {}
     for k in model.input_names:
         try:
@@ -207,11 +222,19 @@ def ic_of(frame, rates: bool = True) -> dict:
 
 
 def start_state(model, start, trim):
-    """jaxaero's state at JSBSim's start: flight state, inertial body rates, the FCS at rest
-    for the commands (where it has no one-pass rest, ``model.rest_loop``: its states from
-    JSBSim's component values, ``model.fcs_from_values``), the engines' states copied."""
+    """jaxaero's state at JSBSim's start: flight state, inertial body rates, the FCS states
+    from JSBSim's component values (``model.fcs_from_values``), the engines' states copied.
+
+    The FCS states are JSBSim's, not at rest for the commands: after ``run_ic`` JSBSim's
+    filters and kinematic transitions start from 0 (``FGFilter``'s first frame outputs its
+    initial input 0, ``FGKinemat`` moves from its output's 0), so that without a trim its
+    FCS is not at rest where the commands or the flight state drive a filter or a
+    kinematic away from 0 (the f22's throttle lags and its airspeed-scheduled flaps: at
+    rest, 30° of flap and the spools held at half throttle; JSBSim's 0.01° and spools
+    running down to idle); and the f16's g-loop has no one-pass rest (``rest_loop``).
+    After JSBSim's trim the two agree."""
     y0 = model.initial_state_from_jsbsim(ic_of(start, rates=False), controls=trim)
-    if model.rest_loop:  # no one-pass rest (the f16): the FCS states from JSBSim's values
+    if model.dynamic:
         y0 = model.fcs_from_values(y0, start)
     omega = jnp.asarray([start[f"velocities/{a}i-rad_sec"] for a in "pqr"])
     y0 = dataclasses.replace(y0, body_rates=omega)

@@ -32,7 +32,9 @@ frame), ``u`` the input, ``y`` the output before ``<clipto>``:
   ``dt ki u`` (a frame ahead);
 - ``actuator``: ``<lag>`` (``x' = lag (u - x)``), then ``<rate_limit>`` (both senses or
   ``sense="incr|decr"``), ``<deadband_width>``, ``<hysteresis_width>``, ``<bias>``,
-  ``<clipto>``, in JSBSim's order; it starts at its input (JSBSim's first frame);
+  ``<clipto>``, in JSBSim's order; it starts at its input (JSBSim's first frame). A
+  ``<lag>`` of 0 holds it there, as JSBSim's Tustin lag with C = 0 does (the f22's
+  aileron, rudder, elevator and TVC actuators never move);
 - ``kinematic``: the ``<traverse>`` settings (positions strictly increasing, the time to
   move from the previous one); the input times the last position (unless ``<noscale/>``)
   and limited to the positions is the target, which the output approaches at the rate of
@@ -643,8 +645,8 @@ class DynamicComponent(eqx.Module):
         present input of ``env``, each part in steady motion: a filter's, kinematic's,
         actuator's stages at ``y`` (less a bias), a pid's integral ``y − kp u`` (standard
         form ``y/kp − u``) with its filtered derivative at the input, i.e. the derivative
-        term 0; an unclipped ``y``. Refused for lead-lag and second-order filters (their
-        state is not one value)."""
+        term 0, a lead-lag's ``x = (y − d u)/b`` (at rest where ``b = 0``: a pure gain);
+        an unclipped ``y``. Refused for second-order filters (their state is two values)."""
         kind = self.kind
         y = jnp.asarray(y)
         if kind in ("lag_filter", "kinematic", "stall_hysteresis"):
@@ -659,6 +661,11 @@ class DynamicComponent(eqx.Module):
         if kind == "actuator":
             v = y if self.bias is None else y - self.bias
             return jnp.stack([v] * self.size) if self.size else jnp.zeros((0,))
+        if kind == "lead_lag_filter":  # y = b x + d u; b = 0 (a pure gain): x at rest
+            c1, c2, c3, c4 = self._c(env)
+            u, d = self.input(env), c1 / c3
+            rest = _divide(u, c4 / c3, jnp.zeros(()))
+            return jnp.stack([_divide(y - d * u, c2 / c3 - d * c4 / c3, rest)])
         raise ValueError(
             f"{self.where}: the state of a {kind} is not given by its value alone; give "
             "the FCS states in state.engine['fcs'] instead."

@@ -227,7 +227,11 @@ class JSBSimModel(AbstractModel):
     the components. ``initial_state`` and ``initial_state_from_jsbsim`` put them at rest
     for the default inputs (calm air, t = 0); `fcs_at_rest` for any inputs, wind and time
     (integrals kept). JSBSim instead starts filters, integrals and kinematic transitions at
-    0 and actuators at their first input, which is the same for zero commands. The
+    0 and actuators at their first input, which is the same where zero commands and the
+    flight state leave them at 0, but not, e.g., for the f22's half-throttle lags and its
+    flaps scheduled on the calibrated airspeed (30° at rest at 189 kt; JSBSim's start from
+    0): to fly from JSBSim's start without a trim, set the states from its component
+    values (`fcs_from_values`, as ``tests/jsbsim_flight_case.start_state`` does). The
     outputs of every component are properties other components and the aerodynamics
     read, and are reported in ``JSBSimInputs.fcs``. Trim (``jaxaero.trim``) solves with
     the FCS at rest for the trial inputs, and its ``result.state`` has the FCS at rest for
@@ -749,8 +753,8 @@ class JSBSimModel(AbstractModel):
 
         - ``state``: a ``SixDofState`` of this model (its ``engine["fcs"]`` replaced).
         - ``values``: a dict property -> value with every name of `fcs_value_properties`;
-          a missing one is refused by name, a lead-lag or second-order filter (whose state
-          is not its value) by its element.
+          a missing one is refused by name, a second-order filter (whose state is two
+          values) by its element.
 
         **Returns:** the state with the FCS states set.
         """
