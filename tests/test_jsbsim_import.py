@@ -346,10 +346,15 @@ def test_census_of_shipped_aircraft(capsys):
             loaded.append(name)
         except ValueError as e:
             other[name] = str(e)
-    # Refused for other reasons than operators: a quadcopter of 0 lbs (its mass comes from
-    # its systems), a solid-propellant tank, a 4-dimensional table (the one in ballx).
-    assert set(other) == {"F450", "J246", "ballx"}, other
-    assert "weighs 0.0 lbs" in other["F450"] and "<grain_config>" in other["J246"]
+    # Refused for other reasons than operators: a solid-propellant tank, a 4-dimensional
+    # table (the one in ballx), the <limitation> notes in the aerodynamics files of two
+    # airships (read since <aerodynamics file=...> is: before, their aerodynamics loaded
+    # empty). The F450 quadcopter, refused before as weighing 0 lbs, loads since its
+    # <mass_balance file="Mass.xml"/> is read.
+    assert set(other) == {"J246", "ballx", "Submarine_Scout", "ZLT-NT"}, other
+    assert "<grain_config>" in other["J246"]
+    for name in ("Submarine_Scout", "ZLT-NT"):
+        assert "Systems/" in other[name] and "<limitation>" in other[name], other[name]
     assert "lookup='axis4'" in other["ballx"]
     with capsys.disabled():
         print(f"\n{len(data)} shipped aircraft; aerodynamics loaded for {len(loaded)}; {other}")

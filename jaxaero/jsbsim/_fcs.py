@@ -35,10 +35,17 @@ frame), ``u`` the input, ``y`` the output before ``<clipto>``:
   ``<clipto>``, in JSBSim's order; it starts at its input (JSBSim's first frame). A
   ``<lag>`` of 0 holds it there, as JSBSim's Tustin lag with C = 0 does (the f22's
   aileron, rudder, elevator and TVC actuators never move);
-- ``kinematic``: the ``<traverse>`` settings (positions strictly increasing, the time to
+- ``kinematic``: the ``<traverse>`` settings (positions not decreasing, the time to
   move from the previous one); the input times the last position (unless ``<noscale/>``)
   and limited to the positions is the target, which the output approaches at the rate of
-  the segment it is in (a time of 0: at once).
+  the segment it is in (a time of 0: at once). A position equal to the one before it is
+  dropped with its time: ``FGKinemat::Run`` picks the segment by strict comparisons
+  (moving up, the first position above the output ends it; moving down, the last below it
+  starts it), so within the positions it never moves on a segment of length 0. Refused:
+  decreasing positions (JSBSim limits the input to the first and last, and its segment
+  search assumes them ascending), fewer than two distinct ones, and a repeated first
+  position above 0 (JSBSim's output starts at 0, below it, on that segment of length 0,
+  where it stops, or with a time of 0 jumps to the input).
 
 - ``stall_hysteresis`` (not an FCS element: ``<hysteresis_limits>`` of the aerodynamics,
   `stall_hysteresis`): ``aero/stall-hyst-norm``, JSBSim's latch on α followed at the
@@ -831,10 +838,26 @@ def parse_dynamic(node: Node) -> DynamicComponent:
                 raise fail(setting, "a <setting> needs <position> and <time>.")
             positions.append(number(pos))
             times.append(number(time))
-        if any(b <= a for a, b in zip(positions, positions[1:], strict=False)):
-            raise fail(traverse, f"the positions must be strictly increasing; got {positions}.")
-        fields["detents"] = jnp.asarray(positions)
-        fields["times"] = jnp.asarray(times)
+        if any(b < a for a, b in zip(positions, positions[1:], strict=False)):
+            raise fail(
+                traverse,
+                "the positions must not decrease (JSBSim's kinematic assumes them ascending); "
+                f"got {positions}.",
+            )
+        # A repeated position ends a segment of length 0, which FGKinemat::Run never
+        # moves on within the positions (module docstring): dropped with its time.
+        kept = [0] + [i for i in range(1, len(positions)) if positions[i] > positions[i - 1]]
+        if len(kept) < 2:
+            raise fail(traverse, f"a <kinematic> needs two distinct positions; got {positions}.")
+        if positions[1] == positions[0] > 0:
+            raise fail(
+                traverse,
+                f"the first position {positions[0]:g} is repeated and above 0: JSBSim's "
+                "kinematic starts at 0, on that segment of length 0, and stays there (or "
+                f"jumps to its input); got {positions}.",
+            )
+        fields["detents"] = jnp.asarray([positions[i] for i in kept])
+        fields["times"] = jnp.asarray([times[i] for i in kept])
         fields["scale"] = node.find("noscale") is None
     cs = fields.get("coefficients", ())
     fields["feedthrough"] = (

@@ -217,7 +217,9 @@ def load(
     limits, deadband, hysteresis, bias, clip) and ``kinematic`` (see `JSBSimModel`).
     Systems named by ``file=`` are read from the aircraft's ``Systems`` folder or
     ``<root>/systems``, with the ``<property>``s of the aircraft file's element as
-    overrides (``FGModel::Upload``). ``<external_reactions>``: ``<force>``s and
+    overrides (``FGModel::Upload``); so are ``<metrics>``, ``<mass_balance>``,
+    ``<propulsion>``, ``<aerodynamics>`` … named by ``file=``, from the aircraft's folder
+    (``jaxaero.jsbsim._parse``). ``<external_reactions>``: ``<force>``s and
     ``<moment>``s in the ``BODY``, ``LOCAL`` and ``WIND`` frames whose magnitudes are the
     properties ``external_reactions/<name>/magnitude`` (lbf) and ``.../magnitude-lbsft``
     (lbf ft), inputs of the model at 0 (``jaxaero.jsbsim._external``; the f16's pushback

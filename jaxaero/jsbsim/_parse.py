@@ -3,6 +3,15 @@
 Numbers stay in JSBSim's internal units here (ft, in for locations, lbs, slug ft², rad);
 `_model` converts to SI. Everything this slice does not model is refused with the file,
 the element and its line, never silently dropped.
+
+A model section (``<metrics>``, ``<mass_balance>``, ``<ground_reactions>``,
+``<propulsion>``, ``<aerodynamics>``, ``<external_reactions>``, ``<buoyant_forces>``) may
+name a file, ``<metrics file="Metrics.xml"/>``: JSBSim (``FGModel::Upload``,
+``FGModelLoader::Open``) reads it relative to the aircraft's folder
+(``FGModel::FindFullPathName``; ``.xml`` appended unless the name ends so), requires its
+root to be the same element, and reads the section with the file's children after the
+element's own; here the element itself may hold only ``<property>``s (they override the
+file's) and documentation beside ``file=`` (`_uploaded`).
 """
 
 from __future__ import annotations
@@ -282,6 +291,73 @@ def _hysteresis_limits(node: Node):
     return out[0], out[1], node.where
 
 
+#: The sections JSBSim's models read through ``FGModel::Upload`` (a ``file=`` allowed).
+_UPLOADED = (
+    "metrics",
+    "mass_balance",
+    "ground_reactions",
+    "propulsion",
+    "aerodynamics",
+    "external_reactions",
+    "buoyant_forces",
+)
+#: The top-level elements that may name a file (the systems: `_section_children`).
+_FILE_ALLOWED = (*_UPLOADED, "system", "autopilot", "flight_control")
+
+
+def _model_file(node: Node, folder: Path) -> Path:
+    """The file of a model section's ``file=``: relative to the aircraft's folder, with
+    ``.xml`` appended unless it ends so (``FGModel::FindFullPathName``, ``CheckPathName``);
+    an absolute one as it is, ``.xml`` appended if it has no extension
+    (``FGXMLFileRead::LoadXMLDocument``)."""
+    name = node.attrib["file"]
+    path = Path(name)
+    if not path.is_absolute():
+        path = folder / path
+        if path.suffix != ".xml":
+            path = path.with_name(path.name + ".xml")
+    elif not path.suffix:
+        path = path.with_name(path.name + ".xml")
+    if not path.is_file():
+        raise fail(
+            node,
+            f"its file={name!r} is missing (looked for {str(path)!r}, relative to the "
+            "aircraft's folder as JSBSim does).",
+        )
+    return path
+
+
+def _uploaded(node: Node | None, folder: Path) -> Node | None:
+    """A model section as JSBSim reads it (``FGModel::Upload``): without ``file=`` the
+    element itself; with it, the element with the file's children (the file's root must be
+    the same element), then its own ``<property>``s, and the file root's attributes where
+    the element has none of that name (``Element::MergeAttributes``)."""
+    if node is None or "file" not in node.attrib:
+        return node
+    path = _model_file(node, folder)
+    try:
+        document = read_xml(path, "JSBSim file")
+    except ValueError as e:
+        raise fail(node, f"its file={node.attrib['file']!r} cannot be read: {e}") from None
+    if document.tag != node.tag:
+        raise fail(
+            node,
+            f"its file {str(path)!r} holds a <{document.tag}>, not a <{node.tag}> (JSBSim "
+            "refuses that too).",
+        )
+    local = []
+    for child in node.children:
+        if child.tag == "property":
+            local.append(child)
+        elif child.tag not in ("documentation", "description"):
+            raise fail(child, f"<{child.tag}> beside <{node.tag} file=...> is not supported yet.")
+    return dataclasses.replace(
+        node,
+        attrib={**document.attrib, **node.attrib},
+        children=[*document.children, *local],
+    )
+
+
 def _system_file(node: Node, folder: Path, root: Path | None) -> Path:
     name = node.attrib["file"]
     name = name if name.endswith(".xml") else f"{name}.xml"
@@ -397,38 +473,47 @@ def parse(
     in ``Parsed.excluded``."""
     top = read_xml(path, "JSBSim aircraft file")
     file = os.fspath(path)
+    folder = Path(path).parent
     if top.tag != "fdm_config":
         raise fail(top, "is not a JSBSim aircraft file (its root element is not <fdm_config>).")
     for child in [] if aerodynamics_only else top.children:
         if child.tag not in _TOP_LEVEL:
             raise fail(child, f"<{child.tag}> is not supported yet.")
-        if child.tag == "buoyant_forces" and child.children:
-            raise fail(
-                child,
-                f"<{child.tag}> is not supported yet (in flight: no forces but "
-                "aerodynamics and gravity).",
-            )
-        if "file" in child.attrib and child.tag not in ("system", "autopilot", "flight_control"):
+        if "file" in child.attrib and child.tag not in _FILE_ALLOWED:
             raise fail(child, f"file= on <{child.tag}> is not supported yet.")
-    empty, cg, inertia, masses = _mass_balance(top.find("mass_balance"), file)
-    propulsion = top.find("propulsion")
-    frame, forces, at_cg, moments, functions, shift, aero_declared, hysteresis = _aerodynamics(
-        top.find("aerodynamics"), file
+    # The first of each (JSBSim's FindElement), read as FGModel::Upload does.
+    tags = (
+        ("metrics", "mass_balance", "propulsion", "aerodynamics")
+        if aerodynamics_only
+        else _UPLOADED
     )
-    sections, dropped = _split_sections(top, exclude_systems)
+    sections = {tag: _uploaded(top.find(tag), folder) for tag in tags}
+    buoyant = sections.get("buoyant_forces")
+    if buoyant is not None and buoyant.children:
+        raise fail(
+            buoyant,
+            f"<{buoyant.tag}> is not supported yet (in flight: no forces but "
+            "aerodynamics and gravity).",
+        )
+    empty, cg, inertia, masses = _mass_balance(sections["mass_balance"], file)
+    propulsion = sections["propulsion"]
+    frame, forces, at_cg, moments, functions, shift, aero_declared, hysteresis = _aerodynamics(
+        sections["aerodynamics"], file
+    )
+    systems, dropped = _split_sections(top, exclude_systems)
     if aerodynamics_only:
-        sections, dropped = [], []
+        systems, dropped = [], []
     root_path = None if root is None else Path(root)
     if root_path is None:
         candidate = Path(path).resolve().parent.parent.parent
         root_path = candidate if (candidate / "systems").is_dir() else None
-    components, fcs_functions, declared = _fcs(sections, Path(path).parent, root_path)
-    excluded = _excluded_properties(dropped, Path(path).parent, root_path)
-    external = None if aerodynamics_only else top.find("external_reactions")
+    components, fcs_functions, declared = _fcs(systems, folder, root_path)
+    excluded = _excluded_properties(dropped, folder, root_path)
+    external = None if aerodynamics_only else sections["external_reactions"]
     return Parsed(
         file=file,
         name=top.attrib.get("name", Path(path).stem),
-        metrics=_metrics(top.find("metrics"), file),
+        metrics=_metrics(sections["metrics"], file),
         empty_weight=empty,
         empty_cg=cg,
         empty_inertia=inertia,
@@ -445,7 +530,7 @@ def parse(
         components=components,
         fcs_functions=fcs_functions,
         declared=declared,
-        has_fcs=bool(sections),
+        has_fcs=bool(systems),
         root=root_path,
         excluded=excluded,
         external=external if external is not None and external.children else None,

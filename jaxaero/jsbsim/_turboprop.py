@@ -59,6 +59,11 @@ that frame exactly.
 - fuel burn (the fuel flow is published as ``fuel-flow-rate-pps``, JSBSim's value with fuel
   not frozen; the tanks keep their contents). JSBSim reads the numbers without their
   ``unit=`` (``FindElementValueAsNumber``): so does jaxaero.
+
+**Accepted and ignored**, as ``FGTurboProp::Load`` ignores them: ``<milthrust>``, and
+``<idlen2>``, ``<maxn2>`` (``FGTurbine``'s core speeds, which some turboprop files copy,
+e.g. pogo-jsbsim's YT40-A-16); ``<idlefuelflow>`` is obsolete (JSBSim warns and uses
+``CombustionEfficiency_N1``).
 """
 
 from __future__ import annotations
@@ -86,6 +91,8 @@ _NUMBERS = {
 _IGNORED = frozenset(
     {
         "milthrust",  # not read by FGTurboProp
+        "idlen2",  # FGTurbine's; not read by FGTurboProp
+        "maxn2",  # FGTurbine's; not read by FGTurboProp
         "betarangeend",
         "reversemaxpower",
         "maxstartingtime",
