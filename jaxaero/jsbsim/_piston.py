@@ -73,6 +73,7 @@ JSBSim's gyroscopic term ``ω_ib × (I_xx ω sense s_v) axis`` (``s_v`` = -1 for
 from __future__ import annotations
 
 from pathlib import Path
+from typing import ClassVar
 
 import equinox as eqx
 import jax
@@ -181,7 +182,103 @@ def _indexed(base: str, i: int) -> str:
     return base if i == 0 else f"{base}[{i}]"
 
 
-class Piston(eqx.Module):
+class PropellerEngine(eqx.Module):
+    """What a piston (`Piston`) and a turboprop (`jaxaero.jsbsim._turboprop.TurboProp`)
+    engine share: the names of engine ``index``'s properties, its propeller's blade angle
+    (the governor's state ``x[2]``, the FCS's ``blade-angle`` where ``pitch_set``, else
+    ``minpitch``), the evaluation of ``quantities`` once per environment, its force and
+    moment, and what it reads. A subclass has the fields ``index``, ``where``,
+    ``propeller``, ``pitch_set`` and gives ``quantities``, ``derivative``, ``rest_state``,
+    ``_input_names`` and its `PUBLISHED` values."""
+
+    #: The engine's values, JSBSim's ``<prefix>/<name>`` properties.
+    PUBLISHED: ClassVar[tuple] = ()
+
+    @property
+    def prefix(self) -> str:
+        return _indexed("propulsion/engine", self.index)
+
+    @property
+    def key(self) -> str:
+        return STATE_KEY + self.prefix
+
+    @property
+    def throttle(self) -> str:
+        return _indexed("fcs/throttle-pos-norm", self.index)
+
+    @property
+    def advance(self) -> str:
+        """The governor's lever, ``fcs/advance-pos-norm[i]`` (0: ``minrpm``, 1: ``maxrpm``)."""
+        return _indexed("fcs/advance-pos-norm", self.index)
+
+    @property
+    def governed(self) -> bool:
+        return self.propeller.mode == "governed"
+
+    def function(self, name: str) -> str:
+        return f"{self.prefix}/{name}"
+
+    @property
+    def published(self) -> tuple:
+        return tuple(n for n in self.PUBLISHED if not (self.pitch_set and n == "blade-angle"))
+
+    def inputs(self, env) -> dict:
+        """What the engine reads, from the environment."""
+        return {n: env.get(n) for n in self._input_names()}
+
+    def pitch(self, x, inp):
+        """The blade angle (deg): the governor's state, the FCS's ``blade-angle``, or
+        ``minpitch``."""
+        if self.governed:
+            return x[2]
+        if self.pitch_set:
+            return inp[self.function("blade-angle")]
+        return self.propeller.min_pitch
+
+    def state(self, env):
+        x = env.values.get(self.key)
+        return self.rest_state(env) if x is None else x
+
+    def evaluate(self, env) -> dict:
+        """`quantities` at the environment's state (or at rest), each value also stored in
+        the environment under its property (``<prefix>/<name>``)."""
+        cached = env.values.get(self.function(".quantities"))
+        if cached is not None:
+            return cached
+        out = self.quantities(self.state(env), self.inputs(env))
+        env.values[self.function(".quantities")] = out
+        for k in self.PUBLISHED:
+            env.values.setdefault(self.function(k), out[k])
+        return out
+
+    def force_moment(self, env):
+        """Body-axis force (lbf) and moment about the c.g. (lbf ft) of the propeller."""
+        out = self.evaluate(env)
+        return out["force_b"], out["moment_b"]
+
+    def __call__(self, env):
+        return self.evaluate(env)["thrust-lbs"]
+
+    def _read(self, name: str) -> Property:
+        return Property(name, 1.0, self.where)
+
+    def output_reads(self):
+        """What the published values read with the state given."""
+        for n in self._input_names(rates=False):
+            yield self._read(n)
+
+    def rest_reads(self):
+        return self.rate_reads()
+
+    def reads(self):
+        return self.rate_reads()
+
+    def rate_reads(self):
+        for n in self._input_names():
+            yield self._read(n)
+
+
+class Piston(PropellerEngine):
     """One ``piston_engine`` with its propeller, running (see the module docstring).
 
     State: ``(RPM_p, MAP)`` (propeller RPM, manifold pressure in Pa), with a
@@ -219,32 +316,12 @@ class Piston(eqx.Module):
     mixture: Table
     size: int = eqx.field(static=True, default=2)
     pitch_set: bool = eqx.field(static=True, default=False)
+    PUBLISHED: ClassVar[tuple] = PUBLISHED
 
     # -- names --------------------------------------------------------------------------
     @property
-    def prefix(self) -> str:
-        return _indexed("propulsion/engine", self.index)
-
-    @property
-    def key(self) -> str:
-        return STATE_KEY + self.prefix
-
-    @property
-    def throttle(self) -> str:
-        return _indexed("fcs/throttle-pos-norm", self.index)
-
-    @property
     def mixture_position(self) -> str:
         return _indexed("fcs/mixture-pos-norm", self.index)
-
-    @property
-    def advance(self) -> str:
-        """The governor's lever, ``fcs/advance-pos-norm[i]`` (0: ``minrpm``, 1: ``maxrpm``)."""
-        return _indexed("fcs/advance-pos-norm", self.index)
-
-    @property
-    def governed(self) -> bool:
-        return self.propeller.mode == "governed"
 
     @property
     def commands(self) -> tuple:
@@ -253,13 +330,6 @@ class Piston(eqx.Module):
         does (``FGFCS::Run``): the propeller lever of a constant-speed propeller, default
         0 (JSBSim's)."""
         return (("advance", 0.0),) if self.governed else ()
-
-    def function(self, name: str) -> str:
-        return f"{self.prefix}/{name}"
-
-    @property
-    def published(self) -> tuple:
-        return tuple(n for n in PUBLISHED if not (self.pitch_set and n == "blade-angle"))
 
     @property
     def state_names(self) -> tuple:
@@ -304,19 +374,6 @@ class Piston(eqx.Module):
         if self.governed and rates:
             names += (self.advance,)
         return names
-
-    def inputs(self, env) -> dict:
-        """What the engine reads, from the environment."""
-        return {n: env.get(n) for n in self._input_names()}
-
-    def pitch(self, x, inp):
-        """The blade angle (deg): the governor's state, the FCS's ``blade-angle``, or
-        ``minpitch``."""
-        if self.governed:
-            return x[2]
-        if self.pitch_set:
-            return inp[self.function("blade-angle")]
-        return self.propeller.min_pitch
 
     def _map_target(self, rpm_p, inp):
         """``p_ram Z_e/(Z_e + Z_airbox + Z_t)`` (Pa) at propeller RPM ``rpm_p``."""
@@ -426,54 +483,12 @@ class Piston(eqx.Module):
         env.values[self.key + " at rest"] = out
         return out
 
-    def state(self, env):
-        x = env.values.get(self.key)
-        return self.rest_state(env) if x is None else x
-
-    def evaluate(self, env) -> dict:
-        """`quantities` at the environment's state (or at rest), each value also stored in
-        the environment under its property (``<prefix>/<name>``)."""
-        cached = env.values.get(self.function(".quantities"))
-        if cached is not None:
-            return cached
-        out = self.quantities(self.state(env), self.inputs(env))
-        env.values[self.function(".quantities")] = out
-        for k in PUBLISHED:
-            env.values.setdefault(self.function(k), out[k])
-        return out
-
-    def force_moment(self, env):
-        """Body-axis force (lbf) and moment about the c.g. (lbf ft) of the propeller."""
-        out = self.evaluate(env)
-        return out["force_b"], out["moment_b"]
-
     # -- the property graph: the engine is the definition of its thrust-lbs ------------
-    def __call__(self, env):
-        return self.evaluate(env)["thrust-lbs"]
-
     def definitions(self, functions: dict) -> dict:
         out = {self.function(k): PistonValue(self.prefix, k, self.where) for k in PUBLISHED}
         out[self.function("thrust-lbs")] = self
         out.update(functions)
         return out
-
-    def _read(self, name: str) -> Property:
-        return Property(name, 1.0, self.where)
-
-    def output_reads(self):
-        """What the published values read with the state given."""
-        for n in self._input_names(rates=False):
-            yield self._read(n)
-
-    def rest_reads(self):
-        return self.rate_reads()
-
-    def reads(self):
-        return self.rate_reads()
-
-    def rate_reads(self):
-        for n in self._input_names():
-            yield self._read(n)
 
 
 def _root(f, low, high):

@@ -68,13 +68,14 @@ e.g. pogo-jsbsim's YT40-A-16); ``<idlefuelflow>`` is obsolete (JSBSim warns and 
 
 from __future__ import annotations
 
+from typing import ClassVar
+
 import equinox as eqx
 import jax
 import jax.numpy as jnp
 
-from ._fcs import STATE_KEY
-from ._functions import Function, Property, Table, parse_function, parse_table
-from ._piston import AIR_READS, HP_FTLBS, PistonValue, _indexed, _root
+from ._functions import Function, Table, parse_function, parse_table
+from ._piston import AIR_READS, HP_FTLBS, PistonValue, PropellerEngine, _indexed, _root
 from ._propeller import Propeller, _internal_table, parse_propeller
 from ._xml import Node, fail, number
 
@@ -135,7 +136,7 @@ PROPELLER_READS = tuple(
 )
 
 
-class TurboProp(eqx.Module):
+class TurboProp(PropellerEngine):
     """One ``turboprop_engine`` with its propeller, running (see the module docstring).
 
     State: ``(RPM_p, N1)`` (propeller RPM, N1 in %), with a constant-speed propeller
@@ -161,40 +162,13 @@ class TurboProp(eqx.Module):
     combustion: Table  # N1 -> combustion efficiency
     size: int = eqx.field(static=True, default=2)
     pitch_set: bool = eqx.field(static=True, default=False)
+    PUBLISHED: ClassVar[tuple] = PUBLISHED
 
     # -- names --------------------------------------------------------------------------
-    @property
-    def prefix(self) -> str:
-        return _indexed("propulsion/engine", self.index)
-
-    @property
-    def key(self) -> str:
-        return STATE_KEY + self.prefix
-
-    @property
-    def throttle(self) -> str:
-        return _indexed("fcs/throttle-pos-norm", self.index)
-
-    @property
-    def advance(self) -> str:
-        """The governor's lever, ``fcs/advance-pos-norm[i]`` (0: ``minrpm``, 1: ``maxrpm``)."""
-        return _indexed("fcs/advance-pos-norm", self.index)
-
-    @property
-    def governed(self) -> bool:
-        return self.propeller.mode == "governed"
-
     @property
     def commands(self) -> tuple:
         """As `Piston.commands`: a constant-speed propeller's lever, default 0."""
         return (("advance", 0.0),) if self.governed else ()
-
-    def function(self, name: str) -> str:
-        return f"{self.prefix}/{name}"
-
-    @property
-    def published(self) -> tuple:
-        return tuple(n for n in PUBLISHED if not (self.pitch_set and n == "blade-angle"))
 
     @property
     def state_names(self) -> tuple:
@@ -214,19 +188,6 @@ class TurboProp(eqx.Module):
         if self.governed and rates:
             names += (self.advance,)
         return names
-
-    def inputs(self, env) -> dict:
-        """What the engine reads, from the environment."""
-        return {n: env.get(n) for n in self._input_names()}
-
-    def pitch(self, x, inp):
-        """The blade angle (deg): the governor's state, the FCS's ``blade-angle``, or
-        ``minpitch``."""
-        if self.governed:
-            return x[2]
-        if self.pitch_set:
-            return inp[self.function("blade-angle")]
-        return self.propeller.min_pitch
 
     def n1_target(self, inp):
         """``N1_idle + T (N1_max - N1_idle)`` (%)."""
@@ -313,31 +274,7 @@ class TurboProp(eqx.Module):
         env.values[self.key + " at rest"] = out
         return out
 
-    def state(self, env):
-        x = env.values.get(self.key)
-        return self.rest_state(env) if x is None else x
-
-    def evaluate(self, env) -> dict:
-        """`quantities` at the environment's state (or at rest), each value also stored in
-        the environment under its property (``<prefix>/<name>``)."""
-        cached = env.values.get(self.function(".quantities"))
-        if cached is not None:
-            return cached
-        out = self.quantities(self.state(env), self.inputs(env))
-        env.values[self.function(".quantities")] = out
-        for k in PUBLISHED:
-            env.values.setdefault(self.function(k), out[k])
-        return out
-
-    def force_moment(self, env):
-        """Body-axis force (lbf) and moment about the c.g. (lbf ft) of the propeller."""
-        out = self.evaluate(env)
-        return out["force_b"], out["moment_b"]
-
     # -- the property graph: the engine is the definition of its thrust-lbs ------------
-    def __call__(self, env):
-        return self.evaluate(env)["thrust-lbs"]
-
     def definitions(self, functions: dict) -> dict:
         out = {
             self.function(k): PistonValue(self.prefix, k, self.where, FROM_STATE) for k in PUBLISHED
@@ -345,24 +282,6 @@ class TurboProp(eqx.Module):
         out[self.function("thrust-lbs")] = self
         out.update(functions)
         return out
-
-    def _read(self, name: str) -> Property:
-        return Property(name, 1.0, self.where)
-
-    def output_reads(self):
-        """What the published values read with the state given."""
-        for n in self._input_names(rates=False):
-            yield self._read(n)
-
-    def rest_reads(self):
-        return self.rate_reads()
-
-    def reads(self):
-        return self.rate_reads()
-
-    def rate_reads(self):
-        for n in self._input_names():
-            yield self._read(n)
 
 
 def parse_turboprop(node: Node, index: int, engine: Node, propeller: Propeller,
