@@ -207,8 +207,11 @@ def test_cl_squared_drag_equals_jsbsim_with_the_current_lift(quiet, tmp_path):
 def test_alphadot_is_the_state_derivative(tmp_path):
     """PITCH reads α̇ (C_m_α̇ = −12), the forces do not: one pass, and the α̇ the moments
     saw equals the α̇ of the vector field to 1e-12 rad/s at every sample state (and β̇
-    too). With α̇ also in LIFT (C_L_α̇ = 2): two passes; the α̇ used is the first pass's,
-    off the vector field's by ``k α̇``, ``k = q̄ S C_L_α̇ (c/2V) / (m V)`` (here ~1e-3)."""
+    too). With α̇ also in LIFT (C_L_α̇ = 2): the fixed point (``JSBSimModel``), exact here
+    (the lift is affine in α̇): the moments' α̇ equals the vector field's to 1e-12 of it.
+    (A second force pass at the first pass's α̇, as before the fixed point, left it off
+    by ``k α̇``, ``k = q̄ S C_L_α̇ (c/2V) / (m V)``, ~1e-3 here; ``k`` is kept below to show
+    that this tolerance is far inside that gap.)"""
     model = ja.jsbsim.load(write_variant(tmp_path, "adot", with_alphadot(-12.0)))
     assert model.alphadot == "model" and model.forces_read_rates == (False, False)
     two = ja.jsbsim.load(write_variant(tmp_path, "adot2", with_alphadot(-12.0, 2.0)))
@@ -227,7 +230,8 @@ def test_alphadot_is_the_state_derivative(tmp_path):
         qbar = 0.5 * 1.1 * v**2  # ρ ≤ 1.1 kg/m³ at 3 km: a bound
         k = qbar * float(ac.reference_area) * 2.0 * float(ac.chord) / (2 * v) / (float(ac.mass) * v)
         gap = abs(used2 - float(d2.alpha))
-        assert gap <= 1.5 * k * abs(float(d2.alpha)) + 1e-15, (gap, k, float(d2.alpha))
+        assert gap <= 1e-12 * abs(float(d2.alpha)) + 1e-15, (gap, k, float(d2.alpha))
+        assert 1e-12 < 0.01 * k  # the old gap, k α̇, is far outside the tolerance
 
 
 @pytest.mark.slow

@@ -88,14 +88,17 @@ def test_fcs_states_from_jsbsims_values(quiet, f22):
 
 
 def test_start_from_jsbsims_fcs_values_has_jsbsims_pitch_acceleration(quiet, f22):
-    """jaxaero's state at JSBSim's state 0.1 s after ``run_ic`` (120 Hz; flight state,
+    """jaxaero's state at JSBSim's state 0.1 s after ``run_ic`` (1 200 Hz; flight state,
     engines and FCS states from JSBSim's values, ``start_state``) has JSBSim's inertial
     pitch acceleration ``accelerations/qidot-rad_sec2`` to 2e-3 of it: JSBSim's moments of
-    a frame are those before its propagation, with its static FCS components on the last
-    frame's air data, O(dt) off the state jaxaero sees (measured 3.6e-4 of it here, 2e-3
-    one frame after ``run_ic`` at 1 200 Hz). With the FCS at rest for the same commands
-    (30° of flap, half-throttle lags) it is 0.4 rad/s² off, the other sign."""
-    fdm = _jsbsim(f22, 120, 12)
+    a frame are those before its propagation, with its static FCS components and its α̇
+    from the last frame, O(dt) off the state jaxaero sees. Measured −3.9e-4 of it at
+    1 200 Hz, −8.8e-5 at 4 800 Hz (converging), −4.3e-3 at 120 Hz, where JSBSim's α̇ is a
+    frame old and 1.2 % above the consistent one (before the α̇ fixed point, jaxaero's
+    moments saw an α̇ 1.3 % off, which cancelled that at 120 Hz only: 3.6e-4 at 120 Hz,
+    4.5e-3 at 4 800 Hz). With the FCS at rest for the same commands (30° of flap,
+    half-throttle lags) it is 0.4 rad/s² off, the other sign."""
+    fdm = _jsbsim(f22, 1200, 120)
     engines = tuple(n for _, names in _engine_properties(f22) for n in names)
     start = {n: fdm[n] for n in _STATE + engines + f22.fcs_value_properties}
     commands = {k: fdm[k] for k in f22.input_names}

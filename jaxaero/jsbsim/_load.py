@@ -167,8 +167,9 @@ def load(
       ``FlatEarth()``, ``US76()``).
     - ``alphadot``: ``"model"`` (default): ``aero/alphadot-rad_sec``,
       ``aero/betadot-rad_sec`` (and ``-deg_sec``) are α̇ and β̇ of the equations of motion,
-      exact where no force axis reads them, else from a second pass of the forces (see
-      `JSBSimModel`; JSBSim uses last frame's); ``"zero"``: they are 0, i.e. the terms that
+      exact where no force axis reads them, else the fixed point of forces → equations of
+      motion → α̇, β̇ (exact for forces affine in them; see `JSBSimModel`; JSBSim uses the
+      last frame's); ``"zero"``: they are 0, i.e. the terms that
       use them are dropped; ``"refuse"``: a file that reads them is refused.
     - ``without_propulsion``: if true, the ``<engine>``s are not read and the aircraft
       flies with no thrust (its tanks still weigh their initial contents); default false:

@@ -209,11 +209,19 @@ class JSBSimModel(AbstractModel):
     (``jaxaero.models._six_dof.angle_rates``): the forces are evaluated, then the
     translational equations give α̇ and β̇, then the moments and FCS rates see them. Where
     no force reads them (``forces_read_rates``: in flight, at rest), this is exact: the α̇
-    the moments see is the state derivative's. Otherwise the forces are evaluated twice,
-    first with α̇ = β̇ = 0 and then with that pass's α̇, β̇ (one fixed-point iteration): the
-    α̇ used is off the true one by ``k α̇``, ``k = −q̄ S_w (∂C_L/∂α̇)/(m V cos β)`` (about
-    1e-3 for ``C_L_α̇ = 2 c/2V`` on a light aircraft). JSBSim uses the last frame's α̇ and β̇,
-    from its body-axis accelerations (``FGAuxiliary``; the same as here in calm air).
+    the moments see is the state derivative's. Otherwise ``x = (α̇, β̇)`` is the fixed point
+    ``x = g(x)`` of "the forces at ``x`` → the translational equations → α̇, β̇": the forces
+    are evaluated at ``x = 0`` with their derivative in ``x`` (one forward-mode pass), the
+    2×2 system ``(I − G) x = g(0)``, ``G = ∂g/∂x``, gives ``x``, and the forces are
+    evaluated again at ``x``; the state derivative, the moments, the FCS and
+    ``JSBSimInputs.aero`` all see that one ``x``. This is exact (to round-off, 1e-15
+    relative on the f22) where the forces are affine in α̇, β̇ (a coefficient times
+    ``α̇ c̄/2V``, as a ``C_L_α̇`` term); otherwise it is one Newton step from ``x = 0``,
+    and the state derivative's α̇ differs from the moments' by that step's residual,
+    second order in α̇. (One fixed-point iteration instead, forces at the first pass's α̇,
+    left the moments ``k α̇`` off, ``k = −q̄ S_w (∂C_L/∂α̇)/(m V cos β)``: 1.3 % on the
+    f22.) JSBSim uses the last frame's α̇ and β̇, from its body-axis accelerations
+    (``FGAuxiliary``; the same as here in calm air), O(dt) behind.
     ``JSBSimInputs.aero`` holds the values used.
 
     **FCS states.** Components with a state (filters, integrators, PIDs, actuators with a
@@ -502,6 +510,43 @@ class JSBSimModel(AbstractModel):
         rates = {"alpha": alpha_dot, "beta": beta_dot}
         return {k: rates[w] * scale for k, (w, scale) in RATE_PROPERTIES.items()}
 
+    def _forces_and_rate_derivative(self, ctx, environment, forces, dcm_b_a):
+        """``translational``'s force function where the forces read α̇, β̇: the force (Ā
+        axes, N) at α̇ = β̇ = 0 and, in the aux, ``(None, None, force_b, omega_ob_b,
+        rates_a, d_force_b)`` with ``d_force_b = ∂F_B/∂(α̇, β̇)`` (3×2, N s/rad) from one
+        forward-mode pass (``jacfwd``: the primal once, the tangents only through what
+        reads the rates)."""
+
+        def at(x):
+            env, omega_ob_b, rates_a = environment(ctx, self._rate_properties(x[0], x[1]))
+            force_b = forces(env)[1]
+            return force_b, (force_b, omega_ob_b, rates_a)
+
+        x0 = jnp.zeros(2, ctx.airspeed.dtype)
+        d_force_b, (force_b, omega_ob_b, rates_a) = eqx.filter_jacfwd(at, has_aux=True)(x0)
+        return rmatvec3(dcm_b_a, force_b), (None, None, force_b, omega_ob_b, rates_a, d_force_b)
+
+    def _fixed_point_rates(self, tr, state, dcm_b_a, omega_ob_b, d_force_b):
+        """The ``AngleRates`` at the fixed point ``x = g(x)``, ``x = (α̇, β̇)``, ``g`` the
+        translational equations' α̇, β̇ (``angle_rates``) with the forces at ``x``: ``tr``
+        holds the forces at ``x = 0`` (``g(0)``), ``d_force_b`` their derivative in ``x``
+        (`_forces_and_rate_derivative`). ``g`` is affine in the force, so that
+        ``g(x) ≈ g(0) + G x``, ``G = (∂g/∂a_Ā) M_ĀB (∂F_B/∂x)/m``, and
+        ``x = (I − G)⁻¹ g(0)``: exact where the forces are affine in α̇, β̇, one Newton
+        step from 0 otherwise."""
+
+        def rates_of(accel_abar):
+            r = angle_rates(tr._replace(accel_abar=accel_abar), state, dcm_b_a, omega_ob_b)
+            return jnp.stack([r.alpha, r.beta]), r
+
+        d_rates, first = eqx.filter_jacfwd(rates_of, has_aux=True)(tr.accel_abar)
+        g = d_rates @ (dcm_b_a.T @ d_force_b) / self.aircraft.mass  # 2×2
+        a, b, c, d = 1.0 - g[0, 0], -g[0, 1], -g[1, 0], 1.0 - g[1, 1]
+        det = a * d - b * c
+        alpha_dot = (d * first.alpha - b * first.beta) / det
+        beta_dot = (a * first.beta - c * first.alpha) / det
+        return first._replace(alpha=alpha_dot, beta=beta_dot)
+
     def _evaluate(self, t, state: SixDofState, wind, controls, rest: str = ""):
         """One evaluation; the last element of ``tr.aux`` is the rates of the FCS and
         engine states (``{"fcs": ..., "engines": ...}``, the keys the model has), or with
@@ -512,8 +557,12 @@ class JSBSimModel(AbstractModel):
         Order: the forces (the lift axes first, then ``aero/cl-squared``, then the other
         axes), the translational equations, α̇ and β̇ from them (``alphadot='model'``),
         the moments and the FCS rates. Where the forces read α̇ or β̇
-        (``forces_read_rates``), the forces are evaluated first with α̇ = β̇ = 0 and again
-        with the α̇, β̇ of that first pass (see `load`)."""
+        (``forces_read_rates``), the forces are evaluated at α̇ = β̇ = 0 with their
+        derivative in (α̇, β̇) (`_forces_and_rate_derivative`), α̇ and β̇ are the fixed
+        point of forces → translational equations → α̇, β̇ (`_fixed_point_rates`: exact for
+        forces affine in α̇, β̇, one Newton step otherwise), and the forces are evaluated
+        again there; every consumer (state derivative, moments, FCS, ``JSBSimInputs.aero``)
+        sees that α̇, β̇ (see `JSBSimModel`)."""
         commands = self._commands(controls(t, state))
         given = self._given(state, rest)
         dcm_o_abar = dcm_from_quat_normalized(state.q_o_abar)
@@ -552,22 +601,26 @@ class JSBSimModel(AbstractModel):
 
         zero = jnp.zeros_like(state.alpha)
         first_rates = {}
-        if self.alphadot == "zero" or two_pass:
+        if self.alphadot == "zero":
             first_rates = self._rate_properties(zero, zero)
 
         def force_fn(ctx):
+            if two_pass:  # at α̇ = β̇ = 0, with ∂F_B/∂(α̇, β̇) (one forward pass, 2 tangents)
+                return self._forces_and_rate_derivative(ctx, environment, forces, dcm_b_a)
             env, omega_ob_b, rates_a = environment(ctx, first_rates)
             force_rp, force_b = forces(env)
-            return rmatvec3(dcm_b_a, force_b), (env, force_rp, force_b, omega_ob_b, rates_a)
+            return rmatvec3(dcm_b_a, force_b), (env, force_rp, force_b, omega_ob_b, rates_a, None)
 
         tr = translational(
             self, t, state.position, state.airspeed, dcm_o_abar, force_fn, wind, rotation=True
         )
-        env, force_rp, force_b, omega_ob_b, rates_a = tr.aux
+        env, force_rp, force_b, omega_ob_b, rates_a, d_force_b = tr.aux
         if model_rates:
             rates = angle_rates(tr, state, dcm_b_a, omega_ob_b)
+            if two_pass:  # the fixed point α̇ = g(α̇), then the forces there
+                rates = self._fixed_point_rates(tr, state, dcm_b_a, omega_ob_b, d_force_b)
             values = self._rate_properties(rates.alpha, rates.beta)
-            if two_pass:  # the forces again with the first pass's α̇, β̇
+            if two_pass:
                 env, _, _ = environment(tr.context, values)
                 force_rp, new_force_b = forces(env)
                 change = rmatvec3(dcm_b_a, new_force_b - force_b)
