@@ -16,9 +16,9 @@ from .controls import AbstractControls, ConstantInputs
 from .models import AbstractModel, Outputs
 from .wind import AbstractWindField, Calm
 
-TERMINATIONS = ("none", "ground_contact", "left_atmosphere", "singularity")
+TERMINATIONS = ("none", "ground_contact", "left_atmosphere", "singularity", "model_limit")
 """The names of ``Trajectory.termination``'s codes, by code."""
-GROUND_CONTACT, LEFT_ATMOSPHERE, SINGULARITY = 1, 2, 3
+GROUND_CONTACT, LEFT_ATMOSPHERE, SINGULARITY, MODEL_LIMIT = 1, 2, 3, 4
 
 
 class Trajectory(eqx.Module):
@@ -37,9 +37,12 @@ class Trajectory(eqx.Module):
     ``"ground_contact"`` (the altitude fell below ``simulate``'s ``ground_altitude``), ``2``
     ``"left_atmosphere"`` (outside the atmosphere's ``altitude_range``), ``3``
     ``"singularity"`` (the model's own event, e.g. ``SixDofSequential`` at ``|β| →
-    90°``). For each of these ``result`` is ``diffrax.RESULTS.event_occurred`` and
-    ``success`` is false. ``t_end``: the time the integration stopped, s (``t1``, the
-    event's time, found by a root finder, or where the solver gave up).
+    90°``), ``4`` ``"model_limit"`` (one of the model's operating limits,
+    ``AbstractModel.limits``, e.g. a ``jaxaero.jsbsim`` turboprop's propeller torque at
+    its ``ielumaxtorque``, where JSBSim's torque limiter would take the throttle). For
+    each of these ``result`` is ``diffrax.RESULTS.event_occurred`` and ``success`` is
+    false. ``t_end``: the time the integration stopped, s (``t1``, the event's time,
+    found by a root finder, or where the solver gave up).
 
     Under ``jax.vmap`` with ``throw=False`` every element carries its own ``result``: a
     failed trajectory is flagged there (its samples after the failure are ``inf``), never
@@ -164,14 +167,20 @@ def simulate(
     the ground (the altitude falls below ``ground_altitude``, by the position's round-off:
     1 mm in float64: ``"ground_contact"``),
     leaves the atmosphere's ``altitude_range`` (US76: −5 km to 86 km:
-    ``"left_atmosphere"``) or reaches the model's singularity (e.g. ``SixDofSequential``
-    at ``|β| → 90°``: ``"singularity"``); the time of contact is found by a root finder
+    ``"left_atmosphere"``), reaches the model's singularity (e.g. ``SixDofSequential``
+    at ``|β| → 90°``: ``"singularity"``) or one of the model's operating limits, which
+    may depend on the inputs (``model.limits``, e.g. a ``jaxaero.jsbsim`` turboprop's
+    torque limit: ``"model_limit"``); the time of contact is found by a root finder
     (``Trajectory.t_end``). With ``throw=True`` each raises a one-line error naming the
-    cause and the time. A start below ``ground_altitude`` or outside the atmosphere's
-    range (beyond the position's round-off, 1 mm in float64) is refused: a
-    ``ValueError`` when the values are known at trace time; under ``jit``/``vmap`` an
-    ``eqx.error_if`` with ``throw=True``, and with ``throw=False`` the flight is flagged
-    with that termination at ``t0`` (its later samples ``inf``).
+    cause and the time (for a model limit: which, its values, and what to do). A start
+    below ``ground_altitude`` or outside the atmosphere's range (beyond the position's
+    round-off, 1 mm in float64) is refused: a ``ValueError`` when the values are known at
+    trace time; under ``jit``/``vmap`` an ``eqx.error_if`` with ``throw=True``, and with
+    ``throw=False`` the flight is flagged with that termination at ``t0`` (its later
+    samples ``inf``). A start already beyond a model limit is flagged ``"model_limit"`` at
+    ``t0`` (its later samples ``inf``; with ``throw=True`` the one-line error, at
+    ``t = t0``). A model without limits (``limits`` returns ``None``) has no event for
+    them.
 
     **Invalid input** (NaN or inf in ``y0`` or ``ts``, a non-physical aircraft parameter
     such as a negative mass reached through ``eqx.tree_at`` or a ``vmap``) raises a
@@ -246,7 +255,7 @@ def simulate(
             )
         ground_altitude = jnp.asarray(ground_altitude, dtype)
     _check_start_domain(model, y0, ground_altitude)
-    tr = _simulate(
+    tr, end_limits = _simulate(
         model,
         y0,
         t0,
@@ -268,7 +277,7 @@ def simulate(
         tolerances_traced,
     )
     if throw:
-        tr = _raise_on_termination(model, tr, ground_text)
+        tr = _raise_on_termination(model, tr, ground_text, end_limits)
     return tr
 
 
@@ -409,8 +418,10 @@ def _check_start_domain(model, y0, ground_altitude) -> None:
             raise ValueError(_start_messages(model, _ground_text(ground_altitude), where)[code])
 
 
-def _termination_messages(model, ground_text: str) -> dict:
-    """Per termination code, its one-line error (``{t}``: where the time goes)."""
+def _termination_messages(model, ground_text: str, limits=None) -> dict:
+    """Per termination code, its one-line error (``{t}``: where the time goes; ``limits``:
+    the model's limit margins where the flight stopped, concrete, or ``None``)."""
+    limit = model.limit_message(limits).replace("{", "{{").replace("}", "}}")
     return {
         GROUND_CONTACT: (
             "simulate: the flight reached the ground (altitude below ground_altitude = "
@@ -426,19 +437,31 @@ def _termination_messages(model, ground_text: str) -> dict:
             "SixDofSequential: |beta| >= max_sideslip or airspeed <= min_airspeed). Use "
             "SixDofReference for such flight, or throw=False to keep the partial trajectory."
         ),
+        MODEL_LIMIT: (
+            f"simulate: the flight reached a limit of {type(model).__name__}{{t}}: {limit}; "
+            "or throw=False to keep the partial trajectory."
+        ),
     }
 
 
-def _raise_on_termination(model, tr: Trajectory, ground_text: str) -> Trajectory:
+def _raise_on_termination(model, tr: Trajectory, ground_text: str, limits=None) -> Trajectory:
     """With ``throw=True``: a one-line error for a named termination (with its time when
-    the trajectory is concrete, else an ``eqx.error_if``)."""
-    messages = _termination_messages(model, ground_text)
+    the trajectory is concrete, else an ``eqx.error_if``); ``limits``: the model's limit
+    margins where the flight stopped, or ``None`` (a model without limits)."""
     code = concrete(tr.termination)
+    limits_c = None if limits is None else concrete(limits)
     if code is not None:
         for k in np.unique(code[code > 0]):
             t_end = np.asarray(tr.t_end)[code == k].ravel()[0]
-            raise RuntimeError(messages[int(k)].format(t=f" at t = {float(t_end):.6g} s"))
+            at = None
+            if k == MODEL_LIMIT and limits_c is not None:
+                at = limits_c.reshape(code.shape + (-1,))[code == k][0]
+            message = _termination_messages(model, ground_text, at)[int(k)]
+            raise RuntimeError(message.format(t=f" at t = {float(t_end):.6g} s"))
         return tr
+    messages = _termination_messages(model, ground_text)
+    if limits is None:
+        messages.pop(MODEL_LIMIT)
     for k, message in messages.items():
         tr = eqx.error_if(tr, tr.termination == k, message.format(t=""))
     return tr
@@ -504,10 +527,16 @@ def _simulate(
         )
 
     # The flight domain at the start: refused with throw, else flagged (traced values;
-    # concrete ones were refused at trace time).
+    # concrete ones were refused at trace time). A start beyond the model's own limits
+    # (which depend on the inputs: an outcome, not bad input) is flagged, and raised with
+    # its values after the flight (`_raise_on_termination`).
     ground0, atmosphere0 = _domain_margins(model, y0, ground_altitude)
     start_messages = _start_messages(model, ground_text)
     start_code = jnp.zeros((), jnp.int32)
+    limits0 = model.limits(t0, y0, wind, controls)  # None: no limits, no event for them
+    if limits0 is not None:
+        limits0 = jnp.asarray(limits0)
+        start_code = jnp.where(~(jnp.min(limits0) > 0), MODEL_LIMIT, start_code)
     for code, margin in ((LEFT_ATMOSPHERE, atmosphere0), (GROUND_CONTACT, ground0)):
         if margin is None:
             continue
@@ -532,22 +561,26 @@ def _simulate(
     def vf(t, y, args):
         return ravel_pytree(model.vector_field(t, unravel(y), wind, controls))[0]
 
-    # Events: the ground, the atmosphere's range and the model's singularity, each a real
-    # condition positive inside; the first sign change ends the flight, at the time the
-    # root finder places it.
+    # Events: the ground, the atmosphere's range, the model's singularity and its own
+    # limits, each a real condition positive inside; the first sign change ends the
+    # flight, at the time the root finder places it.
     singular = model.event()
 
-    def margins(t, state):
-        """``(code, margin)`` of each way the flight can end: positive inside."""
+    def margins(t, state, limits=None):
+        """``(code, margin)`` of each way the flight can end: positive inside (``limits``:
+        the model's limit margins at ``(t, state)`` where already known)."""
         ground, atmosphere = _domain_margins(model, state, ground_altitude)
         out = [(GROUND_CONTACT, ground), (LEFT_ATMOSPHERE, atmosphere)]
         out.append((SINGULARITY, None if singular is None else singular(t, state)))
+        if limits0 is not None:
+            limits = model.limits(t, state, wind, controls) if limits is None else limits
+            out.append((MODEL_LIMIT, jnp.min(jnp.asarray(limits))))
         return [(code, m) for code, m in out if m is not None]
 
     event = None
     # BacksolveAdjoint and ImplicitAdjoint take no events: with them only the start is checked.
     takes_events = not isinstance(adjoint, diffrax.BacksolveAdjoint | diffrax.ImplicitAdjoint)
-    if takes_events and margins(t0, y0):
+    if takes_events and margins(t0, y0, limits0):
         # One condition, the least margin (fewer branches in the root find: compile time);
         # which one it was is read from the state where the flight stopped. The event time
         # to about sqrt(eps) s (1.5e-8 s in float64).
@@ -587,13 +620,20 @@ def _simulate(
         (sol_ts, t_end), (sol_ys, y_end) = sol.ts, sol.ys
         t_end, y_end = t_end[0], y_end[0]
     termination = jnp.zeros((), jnp.int32)
+    end_limits = None  # the model's limit margins where the flight stopped (the message)
+    if limits0 is not None:
+        end_limits = limits0
     if event is not None:
-        ends = margins(t_end, unravel(y_end))
+        if limits0 is not None:
+            end_limits = jnp.asarray(model.limits(t_end, unravel(y_end), wind, controls))
+        ends = margins(t_end, unravel(y_end), end_limits)
         values = jnp.stack([m for _, m in ends])
         which = jnp.asarray([code for code, _ in ends], jnp.int32)[jnp.argmin(values)]
         termination = jnp.where(sol.event_mask, which, termination)
     termination = jnp.where(start_code > 0, start_code, termination)
     t_end = jnp.where(start_code > 0, t0, t_end)
+    if end_limits is not None:
+        end_limits = jnp.where(start_code > 0, limits0, end_limits)
     result = diffrax.RESULTS.where(termination > 0, diffrax.RESULTS.event_occurred, sol.result)
     if ends_only:
         reached = result == diffrax.RESULTS.successful
@@ -606,7 +646,7 @@ def _simulate(
         sol_ys = jnp.where(after[:, None], jnp.inf, sol_ys)
     ys = jax.vmap(unravel)(sol_ys)
     outputs = jax.vmap(lambda t, y: model.outputs(t, y, wind, controls))(sol_ts, ys)
-    return Trajectory(
+    trajectory = Trajectory(
         ts=sol_ts,
         state=ys,
         result=result,
@@ -615,6 +655,7 @@ def _simulate(
         termination=termination,
         t_end=t_end,
     )
+    return trajectory, end_limits
 
 
 def _least(margins):

@@ -7,9 +7,10 @@ Every JSBSim run here starts with the engines running (``propulsion/set-running`
 ``run_ic``) and the throttle pulled to 0 for one frame before the commands: JSBSim's
 ``set-running`` spins the engines up at full throttle, where the propeller torque exceeds
 ``ielumaxtorque``, and its torque limiter (IELU, not modelled by jaxaero:
-``jaxaero.jsbsim._turboprop``) then holds the throttle low, raising it by 0.05/s, until the
-lever is pulled below it. The torque stays below the limit in these flights (JSBSim's
-``ielu_intervent`` is checked to stay 0).
+``jaxaero.jsbsim._turboprop``; a jaxaero flight ends where it would act,
+``tests/test_jsbsim_torque_limit.py``) then holds the throttle low, raising it by 0.05/s,
+until the lever is pulled below it. The torque stays below the limit in these flights
+(JSBSim's ``ielu_intervent`` is checked to stay 0).
 
 - Static: along a JSBSim flight with sideslip, body rates, a throttle and a propeller-lever
   change, each engine fed JSBSim's state (propeller RPM at the frame's start, N1 and blade

@@ -18,9 +18,9 @@ class SweepResult:
 
     ``dataset`` has dimension ``sample`` (N) with one variable per wind parameter
     and per outcome, ``result`` (0 = success; diffrax's result code, or a named termination
-    such as ``ground_contact`` (101), ``left_atmosphere`` (102), ``singularity`` (103): its
-    ``codes`` attribute names them all; every nonzero code is a failure) and
-    ``success``; optionally ``path_north/east/down`` (``sample``, ``time``) and
+    such as ``ground_contact`` (101), ``left_atmosphere`` (102), ``singularity`` (103),
+    ``model_limit`` (104): its ``codes`` attribute names them all; every nonzero code is
+    a failure) and ``success``; optionally ``path_north/east/down`` (``sample``, ``time``) and
     ``sensitivity`` (``sample``, ``outcome``, ``parameter``) with
     ``parameter_scale``. Every variable has ``long_name`` and (a numeric one)
     ``units``; those of ``sensitivity`` and ``parameter_scale`` differ per entry and

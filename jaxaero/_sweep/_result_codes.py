@@ -3,8 +3,8 @@
 A flight's code is diffrax's result code (``0`` = success, ``max_steps_reached``, …) or,
 for a flight ended by a named termination (``Trajectory.termination``), a code of its
 own after diffrax's: ``TERMINATION_BASE + termination`` (``101`` ``ground_contact``,
-``102`` ``left_atmosphere``, ``103`` ``singularity``), fixed so that they do not move
-when diffrax adds results. Every nonzero code is a failure.
+``102`` ``left_atmosphere``, ``103`` ``singularity``, ``104`` ``model_limit``), fixed so
+that they do not move when diffrax adds results. Every nonzero code is a failure.
 """
 
 import json

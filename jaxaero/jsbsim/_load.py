@@ -154,6 +154,7 @@ def load(
     without_propulsion: bool = False,
     tracking_gain: float = TRACKING_GAIN,
     exclude_systems: tuple = (),
+    torque_limit: str = "stop",
 ) -> JSBSimModel:
     """A JSBSim aircraft as a jaxaero flight model (`JSBSimModel`), in flight only.
 
@@ -200,6 +201,14 @@ def load(
       "GNCUtilities", "Autopilot", "c172ap")``, its autopilot's ``ap/elevator_cmd``,
       ``ap/aileron_cmd`` and ``ap/roll-cmd-norm-output`` inputs at 0 (JSBSim's values with
       its autopilot off, its default).
+    - ``torque_limit``: what happens where the propeller torque of a turboprop with an
+      ``<ielumaxtorque>`` reaches it, where JSBSim's torque limiter (IELU) would take the
+      throttle by a per-frame relay that jaxaero does not model
+      (``jaxaero.jsbsim._turboprop``): ``"stop"`` (default): the flight ends there,
+      ``Trajectory.termination_name == "model_limit"`` (``JSBSimModel.limits``; with
+      ``simulate(throw=True)`` a one-line error naming the engine, its torque and
+      limit); ``"ignore"``: it flies on with the throttle the FCS gives, which differs
+      from JSBSim's flight above the limit. Anything else is refused.
 
     Read: metrics (with the ``EYEPOINT``), mass balance (empty weight, c.g., inertia with
     products, point masses, tanks at their contents), aerodynamics (every axis, the
@@ -242,9 +251,9 @@ def load(
     input), the propeller RPM, manifold pressure and a governor's blade angle as states;
     ``turboprop_engine``s (``FGTurboProp``'s running engine: N1's lag, the power from
     ``EnginePowerRPM_N1`` and ``EnginePowerVC``, ``maxpower``, the fuel flow from ``psfc``
-    and ``CombustionEfficiency_N1``; no torque limiter, reverse or start,
-    ``jaxaero.jsbsim._turboprop``) with the same propellers, the propeller RPM, N1 and a
-    governor's blade angle as states. Rocket and electric engines, feathering (an FCS that
+    and ``CombustionEfficiency_N1``; no torque limiter (``torque_limit`` above), reverse
+    or start, ``jaxaero.jsbsim._turboprop``) with the same propellers, the propeller RPM,
+    N1 and a governor's blade angle as states. Rocket and electric engines, feathering (an FCS that
     sets ``fcs/feather-pos-norm[i]``), a turboprop's reverser (an FCS that sets
     ``propulsion/engine[i]/reverser``), propellers on turbines, nozzles and rotors are refused
     (``load(..., without_propulsion=True)`` flies such an
@@ -256,6 +265,12 @@ def load(
     """
     if alphadot not in ("model", "zero", "refuse"):
         raise ValueError(f"load: alphadot must be 'model', 'zero' or 'refuse'; got {alphadot!r}.")
+    if not (isinstance(torque_limit, str) and torque_limit in ("stop", "ignore")):
+        raise ValueError(
+            "load: torque_limit must be 'stop' (end a flight where a turboprop's torque "
+            "limiter would act; the default) or 'ignore' (fly on without it, unlike JSBSim); "
+            f"got {torque_limit!r}."
+        )
     path = aircraft_file(name_or_path, root)
     p = parse(path, root, exclude_systems=exclude_systems)
     weight, cg, inertia = mass_properties(p)
@@ -376,6 +391,13 @@ def load(
         alphadot=alphadot,
         rest_loop=rest_loop,
         forces_read_rates=forces_read_rates,
+        torque_limited=tuple(
+            e.index
+            for e in engines
+            if torque_limit == "stop"
+            and isinstance(e, TurboProp)
+            and float(e.ielu_max_torque) > 0.0
+        ),
         external=external,
         eyepoint_ft=(
             jnp.asarray(structural_to_body(p.metrics["EYEPOINT"], cg))

@@ -341,7 +341,9 @@ class JSBSimModel(AbstractModel):
     the throttle's target with ``n1idle_max_delay`` (JSBSim's per-frame ``ExpSeek``, exactly,
     as an ODE), the power is ``EnginePowerRPM_N1 · EnginePowerVC`` up to ``maxpower``, and
     the propeller is the piston engine's. Not modelled: the torque limiter
-    (``ielumaxtorque``), reverse, feathering, start and cut-off, the temperatures.
+    (``ielumaxtorque``; with ``load(..., torque_limit="stop")``, the default, a flight ends
+    with ``"model_limit"`` where it would act: `limits`), reverse, feathering, start and
+    cut-off, the temperatures.
     """
 
     aircraft: Aircraft
@@ -354,6 +356,9 @@ class JSBSimModel(AbstractModel):
     alphadot: str = eqx.field(static=True)
     rest_loop: str = eqx.field(static=True, default="")
     forces_read_rates: tuple = eqx.field(static=True, default=(False, False))
+    #: The indices of the turboprops whose torque limit ends a flight (`limits`;
+    #: ``load(..., torque_limit="stop")`` and ``ielumaxtorque > 0``).
+    torque_limited: tuple = eqx.field(static=True, default=())
     external: ExternalReactions | None = None
     eyepoint_ft: jnp.ndarray | None = None  # body axes from the c.g.; where the file reads
     norm_gain: float = 1.0
@@ -885,6 +890,61 @@ class JSBSimModel(AbstractModel):
             )
 
         return cond
+
+    def _torque_limited(self) -> tuple:
+        return tuple(e for e in self.engines if e.index in self.torque_limited)
+
+    def limits(self, t, state: SixDofState, wind, controls):
+        """Each torque-limited turboprop's margin ``(ielumaxtorque - |Q|)/ielumaxtorque``,
+        ``Q`` its ``propeller-torque-ftlb`` (the engine model's, at this state and these
+        inputs): where it falls through 0, JSBSim's torque limiter (IELU, not modelled:
+        ``jaxaero.jsbsim._turboprop``) would start to take the throttle, and the flight
+        ends (``"model_limit"``); ``None`` without such engines (``torque_limited``)."""
+        engines = self._torque_limited()
+        if not engines:
+            return None
+        torque = jnp.stack(self._propeller_torques(t, state, wind, controls, engines))
+        limit = jnp.stack([e.ielu_max_torque for e in engines])
+        return (limit - jnp.abs(torque)) / limit
+
+    def _propeller_torques(self, t, state, wind, controls, engines) -> list:
+        """Each engine's ``propeller-torque-ftlb`` at ``(t, state)``: the engine model's
+        (``evaluate``), on the flight-state properties, the inputs and the FCS and engine
+        states (`flight_properties`, `_commands`, `_given`), without the forces and
+        moments that `_evaluate` also computes (traced again in the event, they doubled
+        the time to lower the pc7's flight: 46 s with them, 23 s without, 15-20 s with no
+        limit), unless an engine reads what only they give (the α̇ or load-factor
+        properties: then through `_evaluate`, the same torque)."""
+        aero = self.aircraft.aero
+        try:
+            given = {**self.flight_properties(state, wind, t), **self._commands(controls(t, state))}
+            env = Environment({**given, **self._given(state, "")}, {**aero.functions, **aero.fcs})
+            return [e.evaluate(env)["propeller-torque-ftlb"] for e in engines]
+        except KeyError:
+            _, _, tr = self._evaluate(t, state, wind, controls)
+            return [tr.aux[4].propulsion[e.function("propeller-torque-ftlb")] for e in engines]
+
+    def limit_message(self, margins=None) -> str:
+        """Which turboprop reached its torque limit (with ``margins``, the `limits` where
+        the flight stopped: its torque and limit), and what to do."""
+        engines = self._torque_limited()
+        if margins is None:
+            which = ", ".join(f"engine {e.index} ({e.prefix})" for e in engines)
+            reached = f"the propeller torque of {self.name}'s {which} reached its ielumaxtorque"
+        else:
+            i = int(np.argmin(margins))
+            e, limit = engines[i], float(engines[i].ielu_max_torque)
+            reached = (
+                f"the propeller torque of {self.name}'s engine {e.index} ({e.prefix}) is "
+                f"{limit * (1.0 - float(margins[i])):.6g} ft lbf, at or above its "
+                f"ielumaxtorque {limit:.6g} ft lbf"
+            )
+        return (
+            f"{reached}, where JSBSim's torque limiter (IELU), which jaxaero.jsbsim does not "
+            "model, would cut the throttle; lower the throttle, or load the aircraft with "
+            "jaxaero.jsbsim.load(..., torque_limit='ignore') to fly on without the limiter "
+            "(unlike JSBSim above the limit)"
+        )
 
     # -- trim ---------------------------------------------------------------------------
     def trim_unknowns(self) -> dict:

@@ -47,7 +47,14 @@ that frame exactly.
   that throttle falls by 0.1/s; once it intervened, it rises back by 0.05/s until the lever
   is below it, then the lever acts again: a per-frame relay with a memory, whose chatter
   at the limit has no continuous-time form that matches JSBSim's at 120 and 1 200 Hz):
-  read, not applied; the throttle is the FCS's. JSBSim reports
+  read, not applied; the throttle is the FCS's. Instead, by default
+  (``load(..., torque_limit="stop")``), a flight ends where the limiter would first act:
+  ``JSBSimModel.limits`` gives each such engine's margin ``(ielumaxtorque - |Q|) /
+  ielumaxtorque`` from this module's propeller torque ``Q`` (``propeller-torque-ftlb``,
+  at the state, where JSBSim compares the last frame's: a frame apart), and ``simulate``
+  ends the flight where it falls through 0 (``Trajectory.termination_name ==
+  "model_limit"``; a start beyond it is flagged at ``t0``); ``torque_limit="ignore"``
+  flies on with the FCS's throttle, unlike JSBSim above the limit. JSBSim reports
   ``propulsion/engine[i]/ielu_intervent``. Its ``propulsion/set-running`` spins the engine
   up at full throttle (``GetSteadyState``), which often leaves the limiter intervening
   with a low throttle (the pc7: about 0.17 at the start, rising by 0.05/s): a lever pulled
@@ -157,7 +164,7 @@ class TurboProp(PropellerEngine):
     max_power_hp: jnp.ndarray
     psfc: jnp.ndarray  # lbs/(hp h)
     n1_delay: jnp.ndarray  # s
-    ielu_max_torque: jnp.ndarray  # ft lbf; read, not applied (module docstring)
+    ielu_max_torque: jnp.ndarray  # ft lbf; not applied: a limit (module docstring)
     power_rpm_n1: Table  # hp, rows engine RPM, columns N1
     combustion: Table  # N1 -> combustion efficiency
     size: int = eqx.field(static=True, default=2)

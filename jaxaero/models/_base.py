@@ -152,8 +152,9 @@ class AbstractModel(eqx.Module):
     A model declares its state (``initial_state``), its dynamics (``vector_field``), its
     derived quantities (``outputs``, an ``Outputs``), its inputs (``default_inputs``,
     ``input_names``), the runtime checks of a state (``check_state``), an optional
-    singularity event, and what ``trim`` needs (``trim_unknowns``, ``trim_inputs``,
-    ``trim_residual``). Nothing outside ``jaxaero.models`` looks at a model's class.
+    singularity event (``event``) and operating limits (``limits``), and what ``trim``
+    needs (``trim_unknowns``, ``trim_inputs``, ``trim_residual``). Nothing outside
+    ``jaxaero.models`` looks at a model's class.
     """
 
     aircraft: eqx.AbstractVar[Aircraft]
@@ -218,6 +219,25 @@ class AbstractModel(eqx.Module):
         through zero stops the integration at a singularity (``diffrax.RESULTS
         .event_occurred``, ``Trajectory.termination_name == "singularity"``), or ``None``."""
         return None
+
+    def limits(self, t: Scalar, state: Any, wind: AbstractWindField, controls) -> Array | None:
+        """The model's own operating limits at one time, which may depend on the inputs:
+        margins, one per limit (a scalar or a 1-D array: the least counts), positive
+        inside, whose fall through zero ends the flight (``Trajectory.termination_name ==
+        "model_limit"``; a start already outside is flagged at ``t0``), or ``None`` (the
+        default: no limits, and no event for them in the compiled flight). ``wind`` is
+        the prepared field and ``controls`` the callable ``(t, state) -> inputs`` that
+        ``vector_field`` gets. Decide ``None`` from static fields only: it is called while
+        tracing."""
+        return None
+
+    def limit_message(self, margins=None) -> str:
+        """What ``simulate(..., throw=True)`` says after ``"the flight reached a limit of
+        <model>[ at t = … s]: "`` when `limits` ended a flight: which limit, its values
+        and what to do, one line without a final period. ``margins``: the `limits` margins
+        where the flight stopped (at ``t0`` for a start beyond them), a concrete 1-D NumPy
+        array, or ``None`` (the flight is traced: no values)."""
+        return "its limits() margin fell to 0"
 
     def initial_state(
         self,
