@@ -142,8 +142,9 @@ def pytest_runtest_teardown(item, nextitem):
     test above 1.2 GB (an earlier rule, when every flight held a callback; a worker's floor
     after a release is 1.1-1.5 GB late in the suite, so that was after nearly every test),
     the NESC DAVE-ML cases 2-10 each recompiled the flight case 1 had compiled (test 10:
-    0.3 -> 32 s), and each release itself took 1-2.5 s. Hence the growth condition below. ``JAXAERO_TEST_KEEP_COMPILED=1`` keeps everything
-    (the baseline of ``benchmarks/bench_test_memory.py``).
+    0.3 -> 32 s), and each release itself took 1-2.5 s. Hence the growth condition below.
+    ``JAXAERO_TEST_KEEP_COMPILED=1`` keeps everything (the baseline of
+    ``benchmarks/bench_test_memory.py``).
     """
     yield
     if os.environ.get("JAXAERO_TEST_KEEP_COMPILED") == "1":
