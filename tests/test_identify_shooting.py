@@ -14,9 +14,11 @@ rounds refine digits far inside the tolerances below and do not decide convergen
 Single and multiple shooting get the same options.
 """
 
+import threading
 import warnings
 
 import equinox as eqx
+import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
@@ -101,17 +103,35 @@ def near_truth(res) -> list[str]:
     ]
 
 
+#: While a list: the (thread name, function name) of each program JAX traces for ``jit``.
+_TRACES = {"log": None}
+
+
+def _record_trace(event, seconds, **kwargs):
+    if _TRACES["log"] is not None and event == "/jax/core/compile/jaxpr_trace_duration":
+        _TRACES["log"].append((threading.current_thread().name, kwargs.get("fun_name", "")))
+
+
+jax.monitoring.register_event_duration_secs_listener(_record_trace)
+
+
 @pytest.fixture(scope="module")
 def fits(flight):
+    """Multiple shooting from each of ``STARTS``, single shooting from one; and the
+    programs traced (thread, function) during the multiple-shooting fits."""
     model, log = flight
-    multiple = {s: fit(rough(model, s), log, SEGMENT) for s in STARTS}
+    _TRACES["log"] = traces = []
+    try:
+        multiple = {s: fit(rough(model, s), log, SEGMENT) for s in STARTS}
+    finally:
+        _TRACES["log"] = None
     single = fit(rough(model, START_SINGLE_FAILS), log, None)
-    return multiple, single
+    return multiple, single, traces
 
 
 @pytest.mark.slow  # four fits of the glider (the fits fixture)
 def test_multiple_shooting_converges_where_single_shooting_does_not(fits):
-    multiple, (single, single_warnings) = fits
+    multiple, (single, single_warnings), _ = fits
     for seed, (res, caught) in multiple.items():
         assert res.success, (seed, res.report())
         assert not near_truth(res), (seed, near_truth(res))
@@ -125,6 +145,19 @@ def test_multiple_shooting_converges_where_single_shooting_does_not(fits):
     assert not single.success
     assert single.report().splitlines()[0].endswith(("NOT converged", "FAILED, no result:"))
     assert single_warnings
+
+
+@pytest.mark.slow  # the fits fixture
+def test_polish_is_compiled_beside_the_shooting_solve(fits):
+    """The polish's solve is traced (and compiled) in ``identify``'s background thread
+    while the multiple-shooting solve is, once for both starts: the main thread traces
+    the shooting solve only (``_residuals.compile_in_background``). With the polish
+    compiled in the main thread after the shooting stage this fails (the main thread
+    traces two solves)."""
+    traces = [(thread, name) for thread, name in fits[2] if name == "solve_least_squares"]
+    background = [t for t in traces if t[0] == "jaxaero-identify-compile"]
+    assert len(background) == 1, traces
+    assert len(traces) == 2, traces
 
 
 @pytest.mark.runtime_errors  # the reason named is the model's check_state's (eqx.error_if)

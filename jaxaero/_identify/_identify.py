@@ -24,7 +24,7 @@ from ._filter import DEFAULT_LENGTH_SCALE, FilterSetup, filter_error, substeps_f
 from ._layout import layout_of, start_values
 from ._options import DEFAULT_ADJOINT, DEFAULT_SOLVER, check_options, replace_deprecated
 from ._output import difference_noise_std, output_error, setup
-from ._residuals import check_initial_states
+from ._residuals import check_initial_states, compile_in_background
 from ._result import IdentificationResult
 from ._sensors import sensor_names
 from ._shooting import shooting_stage
@@ -200,7 +200,9 @@ def identify(
       segment states are nuisance unknowns, eliminated by the continuity constraints
       (which is what single shooting's sensitivities are; equivalently the Schur
       complement over them of the multiple-shooting information matrix at zero
-      defects). Costs a second compilation and, per step and segment, one tangent
+      defects). Costs a second compilation (the polish's, done in a background thread
+      while the multiple-shooting solve is traced, compiled and run) and, per step and
+      segment, one tangent
       integration per parameter and per state of that segment (9; the Jacobian is
       block-sparse and formed segment by segment, with the default forward mode). Use
       it when the start values are rough, the log is long against the aircraft's slow
@@ -431,9 +433,21 @@ def identify(
         return filter_error(fs, layout, start, **options)
     if segment_duration is None:
         return output_error(data, layout, start, solver, **options)
+    polish_program = None
+    if not isinstance(solver, optax.GradientTransformation):  # output_error's first solve
+        dtype = data.theta_start.dtype
+        polish_program = compile_in_background(
+            jnp.zeros(len(layout.names), dtype),
+            data,
+            jnp.zeros(len(data.signals), dtype),
+            solver,
+            int(max_iterations),
+        )
     theta, sigma, steps, messages = shooting_stage(
         data, logs, model, segment_duration, solver, difference_noise_std(data), **options
     )
+    if polish_program is not None:
+        polish_program.join()
     polish = dataclasses.replace(data, theta_start=jnp.asarray(theta, data.theta_start.dtype))
     return output_error(
         polish,

@@ -11,6 +11,8 @@ Logs of equal length are simulated together under ``jax.vmap``; groups of differ
 lengths are concatenated.
 """
 
+import threading
+
 import diffrax
 import equinox as eqx
 import jax
@@ -430,6 +432,31 @@ def solve_least_squares(x0, setup: Setup, sigma, solver, max_steps: int, jacobia
         errs,
         ok > 0.5,
     )
+
+
+def compile_in_background(x0, setup: Setup, sigma, solver, max_steps: int) -> threading.Thread:
+    """Start compiling ``solve_least_squares(x0, setup, sigma, solver, max_steps)`` in a
+    thread, and return it (``join`` it before that call).
+
+    Only the arguments' shapes, dtypes and static parts matter, so a later stage's solve
+    (the single-shooting polish after multiple shooting) is compiled while the stage
+    before it is traced, compiled and run: XLA's compilation and the solve run without
+    Python's global interpreter lock, so the two overlap (on the rough-start benchmark,
+    ``benchmarks/bench_identify.py --rough-start``, the polish is about half the compile
+    work). The call then finds the program in JAX's caches. Where it does not (an error
+    here, which is dropped: the call itself compiles and raises it; or a JAX setting
+    local to the calling thread, such as a ``jax.default_device`` context, that changes
+    the program), it compiles it as without this."""
+
+    def work():
+        try:
+            solve_least_squares.lower(x0, setup, sigma, solver, max_steps).compile()
+        except Exception:  # noqa: BLE001 (the call compiles again and raises it there)
+            pass
+
+    thread = threading.Thread(target=work, name="jaxaero-identify-compile", daemon=True)
+    thread.start()
+    return thread
 
 
 @eqx.filter_jit
