@@ -149,11 +149,11 @@ def test_multiple_shooting_converges_where_single_shooting_does_not(fits):
 
 @pytest.mark.slow  # the fits fixture
 def test_polish_is_compiled_beside_the_shooting_solve(fits):
-    """The polish's solve is traced (and compiled) in ``identify``'s background thread
-    while the multiple-shooting solve is, once for both starts: the main thread traces
-    the shooting solve only (``_residuals.compile_in_background``). With the polish
-    compiled in the main thread after the shooting stage this fails (the main thread
-    traces two solves)."""
+    """The polish's solve is traced (and compiled) in ``identify``'s background thread,
+    started once the multiple-shooting solve is traced, once for both starts: the main
+    thread traces the shooting solve only (``_residuals.compile_in_background``). With
+    the polish compiled in the main thread after the shooting stage this fails (the main
+    thread traces two solves)."""
     traces = [(thread, name) for thread, name in fits[2] if name == "solve_least_squares"]
     background = [t for t in traces if t[0] == "jaxaero-identify-compile"]
     assert len(background) == 1, traces

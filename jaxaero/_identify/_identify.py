@@ -433,21 +433,26 @@ def identify(
         return filter_error(fs, layout, start, **options)
     if segment_duration is None:
         return output_error(data, layout, start, solver, **options)
-    polish_program = None
-    if not isinstance(solver, optax.GradientTransformation):  # output_error's first solve
-        dtype = data.theta_start.dtype
-        polish_program = compile_in_background(
-            jnp.zeros(len(layout.names), dtype),
-            data,
-            jnp.zeros(len(data.signals), dtype),
-            solver,
-            int(max_iterations),
-        )
+    polish = []  # the polish's solve, compiled in a thread (compile_in_background)
+
+    def compile_polish():  # called once the shooting solve is traced
+        if not isinstance(solver, optax.GradientTransformation):  # output_error's solve
+            dtype = data.theta_start.dtype
+            x0, sigma0 = jnp.zeros(len(layout.names), dtype), jnp.zeros(len(data.signals), dtype)
+            polish.append(compile_in_background(x0, data, sigma0, solver, int(max_iterations)))
+
     theta, sigma, steps, messages = shooting_stage(
-        data, logs, model, segment_duration, solver, difference_noise_std(data), **options
+        data,
+        logs,
+        model,
+        segment_duration,
+        solver,
+        difference_noise_std(data),
+        traced=compile_polish,
+        **options,
     )
-    if polish_program is not None:
-        polish_program.join()
+    for thread in polish:
+        thread.join()
     polish = dataclasses.replace(data, theta_start=jnp.asarray(theta, data.theta_start.dtype))
     return output_error(
         polish,

@@ -439,14 +439,14 @@ def compile_in_background(x0, setup: Setup, sigma, solver, max_steps: int) -> th
     thread, and return it (``join`` it before that call).
 
     Only the arguments' shapes, dtypes and static parts matter, so a later stage's solve
-    (the single-shooting polish after multiple shooting) is compiled while the stage
-    before it is traced, compiled and run: XLA's compilation and the solve run without
-    Python's global interpreter lock, so the two overlap (on the rough-start benchmark,
-    ``benchmarks/bench_identify.py --rough-start``, the polish is about half the compile
-    work). The call then finds the program in JAX's caches. Where it does not (an error
-    here, which is dropped: the call itself compiles and raises it; or a JAX setting
-    local to the calling thread, such as a ``jax.default_device`` context, that changes
-    the program), it compiles it as without this."""
+    (the single-shooting polish after multiple shooting) is traced while the stage before
+    it is compiled, and compiled while that runs: XLA's compilation and the solve run
+    without Python's global interpreter lock, tracing holds it (so it starts once the
+    stage before is traced: two traces at once only take turns). The call then finds the
+    program in JAX's caches. Where it does not (an error here, which is dropped: the call
+    itself compiles and raises it; or a JAX setting local to the calling thread, such as
+    a ``jax.default_device`` context, that changes the program), it compiles it as
+    without this."""
 
     def work():
         try:

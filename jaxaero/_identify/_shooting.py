@@ -310,10 +310,15 @@ def shooting_stage(
     noise_rounds: int,
     noise_tol: float,
     labels,
+    traced=None,
 ):
     """The multiple-shooting fit from ``setup``'s start values: its estimate of the
     single-shooting unknowns (θ, to polish from), the noise σ, the solver steps taken and
-    the messages of segments that failed (each also an ``IdentificationWarning``)."""
+    the messages of segments that failed (each also an ``IdentificationWarning``).
+
+    ``traced()``, if given, is called once the solve is traced (``jax.jit``'s ``lower``),
+    before it is compiled and run: ``identify`` then starts compiling the polish beside
+    it (``_residuals.compile_in_background``)."""
     segments = plan_segments(setup, float(segment_duration), labels)
     ms, row_logs = segment_setup(setup, logs, model, segments)
     check_segment_starts(ms, row_logs, labels)
@@ -323,6 +328,11 @@ def shooting_stage(
     x = jnp.zeros(ms.theta_start.shape[0], dtype)
     iterations = 0
     errors = None
+    if traced is not None:  # traced (and lowered) here; the call below finds it in the cache
+        rs.solve_least_squares.lower(
+            x, ms, jnp.asarray(sigma, dtype), solver, max_iterations, jacobian
+        )
+        traced()
     for _ in range(noise_rounds):
         x, _, steps, _, _, errors, _ = rs.solve_least_squares(
             x, ms, jnp.asarray(sigma, dtype), solver, max_iterations, jacobian
