@@ -55,6 +55,7 @@ jax.config.update("jax_enable_x64", True)
 # the suite's worker time repeating ones compiled before), and a read is faster than any
 # compile. (Programs with host callbacks, e.g. ``eqx.error_if``, are never cached by JAX.)
 _cache = os.environ.get("JAXAERO_TEST_CACHE", str(Path.home() / ".cache" / "jaxaero" / "jax"))
+os.environ["JAXAERO_TEST_CACHE"] = _cache  # for the tests' subprocesses (tests/sweep_case.py)
 jax.config.update("jax_compilation_cache_dir", _cache)
 jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
 

@@ -103,10 +103,18 @@ def main():
     p.add_argument("--late", type=float, default=0.0)
     p.add_argument("--plain-initialize", action="store_true")
     args = p.parse_args()
-    os.environ["XLA_FLAGS"] = f"--xla_force_host_platform_device_count={args.devices}"
+    # The device count added to the flags this process inherits (the test suite's, from
+    # tests/conftest.py: XLA's faster-compiling CPU code generation), any count there replaced.
+    inherited = [f for f in os.environ.get("XLA_FLAGS", "").split()
+                 if not f.startswith("--xla_force_host_platform_device_count")]  # fmt: skip
+    count = f"--xla_force_host_platform_device_count={args.devices}"
+    os.environ["XLA_FLAGS"] = " ".join([*inherited, count])
     import jax
 
     jax.config.update("jax_enable_x64", True)
+    if os.environ.get("JAXAERO_TEST_CACHE"):  # the test suite's persistent compilation cache
+        jax.config.update("jax_compilation_cache_dir", os.environ["JAXAERO_TEST_CACHE"])
+        jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
     if args.coordinator and args.plain_initialize:
         jax.distributed.initialize(args.coordinator, args.num_processes, args.process_id)
     elif args.coordinator:
