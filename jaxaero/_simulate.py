@@ -620,9 +620,7 @@ def _simulate(
         (sol_ts, t_end), (sol_ys, y_end) = sol.ts, sol.ys
         t_end, y_end = t_end[0], y_end[0]
     termination = jnp.zeros((), jnp.int32)
-    end_limits = None  # the model's limit margins where the flight stopped (the message)
-    if limits0 is not None:
-        end_limits = limits0
+    end_limits = limits0  # the model's limit margins where the flight stopped (the message)
     if event is not None:
         if limits0 is not None:
             end_limits = jnp.asarray(model.limits(t_end, unravel(y_end), wind, controls))

@@ -200,8 +200,8 @@ def identify(
       segment states are nuisance unknowns, eliminated by the continuity constraints
       (which is what single shooting's sensitivities are; equivalently the Schur
       complement over them of the multiple-shooting information matrix at zero
-      defects). Costs a second compilation (the polish's, done in a background thread
-      while the multiple-shooting solve is traced, compiled and run) and, per step and
+      defects). Costs a second compilation (the polish's, in a background thread while
+      the multiple-shooting solve, once traced, compiles and runs) and, per step and
       segment, one tangent
       integration per parameter and per state of that segment (9; the Jacobian is
       block-sparse and formed segment by segment, with the default forward mode). Use
@@ -433,13 +433,14 @@ def identify(
         return filter_error(fs, layout, start, **options)
     if segment_duration is None:
         return output_error(data, layout, start, solver, **options)
-    polish = []  # the polish's solve, compiled in a thread (compile_in_background)
+    polish_threads = []  # the polish's solve, compiled in a thread (compile_in_background)
 
     def compile_polish():  # called once the shooting solve is traced
         if not isinstance(solver, optax.GradientTransformation):  # output_error's solve
             dtype = data.theta_start.dtype
             x0, sigma0 = jnp.zeros(len(layout.names), dtype), jnp.zeros(len(data.signals), dtype)
-            polish.append(compile_in_background(x0, data, sigma0, solver, int(max_iterations)))
+            thread = compile_in_background(x0, data, sigma0, solver, int(max_iterations))
+            polish_threads.append(thread)
 
     theta, sigma, steps, messages = shooting_stage(
         data,
@@ -451,7 +452,7 @@ def identify(
         traced=compile_polish,
         **options,
     )
-    for thread in polish:
+    for thread in polish_threads:
         thread.join()
     polish = dataclasses.replace(data, theta_start=jnp.asarray(theta, data.theta_start.dtype))
     return output_error(

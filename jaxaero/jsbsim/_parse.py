@@ -345,17 +345,24 @@ def _uploaded(node: Node | None, folder: Path) -> Node | None:
             f"its file {str(path)!r} holds a <{document.tag}>, not a <{node.tag}> (JSBSim "
             "refuses that too).",
         )
+    return dataclasses.replace(
+        node,
+        attrib={**document.attrib, **node.attrib},
+        children=[*document.children, *_local_properties(node)],
+    )
+
+
+def _local_properties(node: Node) -> list:
+    """The ``<property>`` children of an element with ``file=`` (JSBSim's overrides of the
+    file's, ``FGModel::Upload``), which follow the file's children; anything else there
+    but documentation is refused."""
     local = []
     for child in node.children:
         if child.tag == "property":
             local.append(child)
         elif child.tag not in ("documentation", "description"):
-            raise fail(child, f"<{child.tag}> beside <{node.tag} file=...> is not supported yet.")
-    return dataclasses.replace(
-        node,
-        attrib={**document.attrib, **node.attrib},
-        children=[*document.children, *local],
-    )
+            raise fail(child, f"<{child.tag}> in a <{node.tag} file=...> is not supported yet.")
+    return local
 
 
 def _system_file(node: Node, folder: Path, root: Path | None) -> Path:
@@ -381,13 +388,7 @@ def _section_children(section: Node, folder: Path, root: Path | None) -> tuple:
     if "file" not in section.attrib:
         return section, section.children
     document = read_xml(_system_file(section, folder, root), "JSBSim system file")
-    local = []
-    for child in section.children:
-        if child.tag == "property":
-            local.append(child)
-        elif child.tag not in ("documentation", "description"):
-            raise fail(child, f"<{child.tag}> in a <{section.tag} file=...> is not supported yet.")
-    return document, [*document.children, *local]
+    return document, [*document.children, *_local_properties(section)]
 
 
 def _fcs(sections: list[Node], folder: Path, root: Path | None):
