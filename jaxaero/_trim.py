@@ -13,6 +13,7 @@ import jax.numpy as jnp
 import numpy as np
 import optimistix as optx
 
+from ._compile import jit
 from ._deprecation import deprecated
 from ._frames import (
     dcm_b_abar,
@@ -237,7 +238,7 @@ def trim(
     )
 
 
-@eqx.filter_jit
+@jit
 def _solve(
     model, wind, position_n, airspeed, gamma, psi_dot, t0, course, heading, held, x0, free,
     max_steps,
@@ -337,7 +338,7 @@ def _check_inclination(inclination, name: str) -> None:
 _ALPHA_GRID = np.linspace(-np.pi / 2, np.pi / 2, 361)
 
 
-@eqx.filter_jit
+@jit
 def _lift_curve(model, position_n, airspeed):
     """``C_L`` on ``_ALPHA_GRID`` (β = 0, controls neutral), whether each α is inside the
     aerodynamic data, and the air density (kg/m³) at ``position_n``."""

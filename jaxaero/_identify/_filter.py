@@ -58,8 +58,8 @@ identified; σ_t is reported for the ``L`` given.
 
     J(θ, σ_t) = ½ Σ_logs Σ_{k ≥ 1} [ν_kᵀ S_k⁻¹ ν_k + ln det S_k],
 
-the EKF a ``jax.lax.scan`` under ``eqx.filter_jit``, differentiable in θ, σ_t and the
-noise (``negative_log_likelihood``). It is minimised in rounds (the relaxation of Maine &
+the EKF a ``jax.lax.scan`` under ``jit`` (``jaxaero._compile``), differentiable in θ, σ_t
+and the noise (``negative_log_likelihood``). It is minimised in rounds (the relaxation of Maine &
 Iliff, RP-1168 ch. 7): the measurement noise ``R = diag σ_j²`` from the measured signals'
 second differences (``_output.difference_noise_std``: white noise of σ gives 6σ², the
 flight's own curvature is far smaller at flight-log rates; held fixed, which keeps ``R``
@@ -88,6 +88,7 @@ import jax.numpy as jnp
 import numpy as np
 from jax.flatten_util import ravel_pytree
 
+from .._compile import jit
 from ..wind import AbstractWindField
 from . import _residuals as rs
 from ._data import ANGLES, INITIAL, IdentificationWarning, column
@@ -369,13 +370,13 @@ def negative_log_likelihood(fs: FilterSetup, phi):
     return _likelihood(nu, s)[0]
 
 
-@eqx.filter_jit
+@jit
 def cost(phi, fs: FilterSetup):
     """``negative_log_likelihood``, compiled."""
     return negative_log_likelihood(fs, phi)
 
 
-@eqx.filter_jit
+@jit
 def run_filter(x, log_turbulence, log_sigma, fs: FilterSetup):
     """The EKF at fixed parameters and noise: ``J``, the Cholesky factors of the ``S_k``,
     and per group the gains and the predictions."""
@@ -401,7 +402,7 @@ def fixed_gain_residuals(x, fs: FilterSetup, gains, chol):
     return jnp.where(jnp.isfinite(white), white, rs.FAILED).reshape(-1)
 
 
-@eqx.filter_jit
+@jit
 def residuals_and_jacobian(x, fs: FilterSetup, gains, chol):
     """``fixed_gain_residuals`` and their Jacobian in x (one forward-mode pass)."""
 

@@ -20,6 +20,7 @@ import jax.numpy as jnp
 import optax
 import optimistix as optx
 
+from .._compile import jit
 from .._frames import euler_from_quat, quat_from_euler, quat_mul, quat_y, quat_z
 from .._simulate import simulate
 from ..wind import Calm, Constant
@@ -398,7 +399,7 @@ def _materialised(setup: Setup, sigma, jacobian=None):
     return fn
 
 
-@eqx.filter_jit
+@jit
 def solve_least_squares(x0, setup: Setup, sigma, solver, max_steps: int, jacobian=None):
     """One optimistix least-squares solve at fixed weights; ``jacobian``: as for
     ``_materialised`` (a module-level function, so that the compiled solve is reused).
@@ -459,7 +460,7 @@ def compile_in_background(x0, setup: Setup, sigma, solver, max_steps: int) -> th
     return thread
 
 
-@eqx.filter_jit
+@jit
 def solve_optax(x0, setup: Setup, sigma, optimizer, steps: int):
     """``steps`` optax updates of ``½‖r‖²`` at fixed weights: (x, final cost)."""
 
@@ -479,13 +480,13 @@ def solve_optax(x0, setup: Setup, sigma, optimizer, steps: int):
     return x, cost(x)
 
 
-@eqx.filter_jit
+@jit
 def value_and_jacobian(x, setup: Setup, sigma):
     """The residuals and ``∂r/∂x`` at ``x`` (for the optax path's standard errors)."""
     return _value_and_jacobian(x, setup, sigma)[:2]
 
 
-@eqx.filter_jit
+@jit
 def evaluate(x, setup: Setup):
     """Measured − predicted per group, and whether every simulation succeeded."""
     return errors(setup, x)
