@@ -14,8 +14,14 @@ it loaded (else the reason, one line), the compile-and-run time, and per signal 
 largest ratio of jaxaero's error (against JSBSim's 1 200 Hz flight) to JSBSim's own
 120-vs-1 200 Hz difference; "PASS" where every signal is within ``K |120 − 1 200| +
 floor`` (the bound of ``benchmarks/jsbsim_flights.py``). A JSBSim that cannot fly the
-condition (e.g. run_ic fails) is reported, not counted against jaxaero. About 20 s per
-aircraft (compilation).
+condition (e.g. run_ic fails) is reported, not counted against jaxaero. Nor is one
+whose own flight does not converge as its rate rises: JSBSim also flies at 4 800 Hz, and
+where some signal's |1 200 − 4 800 Hz| exceeds a quarter of its |120 − 4 800 Hz| (plus the
+floor; a first-order integrator's is about a thirteenth) the status is "JSBSim unconverged" and
+the 1 200-Hz flight is no reference (the paraglider: JSBSim's α̇, from the previous
+frame's accelerations, feeds its C_L_α̇ lift back with a gain above 1 per frame, so its
+α̇ alternates in sign and grows; ``benchmarks/README.md``). About 20 s per aircraft
+(compilation).
 
     python benchmarks/jsbsim_fleet.py [--aircraft c172x SGS ...] [--k 1]
 """
@@ -100,7 +106,7 @@ def fly(name, s) -> dict:
             rate: fl.fly_jsbsim(
                 case, model, rate, ic, commands, times, offsets, s.duration, s.duration / 10
             )  # fmt: skip
-            for rate in (120, 1200)
+            for rate in (120, 1200, 4800)
         }
     except Exception as e:  # noqa: BLE001 (JSBSim's own failure, reported as such)
         return dict(status="jsbsim failed", reason=str(e).splitlines()[0], options=options)
@@ -115,12 +121,20 @@ def fly(name, s) -> dict:
         return dict(status="jaxaero failed", reason=str(e).splitlines()[0], options=options)
     fly_s = time.perf_counter() - t0
     lat0, lon0 = start["position/lat-geod-rad"], start["position/long-gc-rad"]
-    o, f, c = (fl.metric(v, lat0, lon0) for v in (ours, fine, runs[120][2]))
+    o, f, c, finer = (fl.metric(v, lat0, lon0) for v in (ours, fine, runs[120][2],
+                                                          runs[4800][2]))  # fmt: skip
     error, baseline, bound = fl.compare(o, f, c, s.k)
     ratio = error / np.maximum(baseline, 1e-300)
-    return dict(status="PASS" if np.all(error <= bound) else "FAIL", options=options,
-                airspeed_kt=vt, load_s=load_s, fly_s=fly_s, error=error, bound=bound,
-                ratio=ratio, worst=fl.SIGNALS[int(np.argmax(error / bound))])  # fmt: skip
+    # JSBSim's own convergence: |1 200 − 4 800 Hz| against a quarter of |120 − 4 800 Hz|.
+    step, _, quarter = fl.compare(f, finer, c, 0.25)
+    status = "PASS" if np.all(error <= bound) else "FAIL"
+    if np.any(step > quarter):
+        status = "JSBSim unconverged"
+    return dict(status=status, options=options, airspeed_kt=vt, load_s=load_s, fly_s=fly_s,
+                error=error, bound=bound, ratio=ratio,
+                worst=fl.SIGNALS[int(np.argmax(error / bound))],
+                unconverged=fl.SIGNALS[int(np.argmax(step / quarter))],
+                convergence=float(np.max(step / quarter)))  # fmt: skip
 
 
 def measure(s) -> dict:
@@ -141,16 +155,20 @@ def measure(s) -> dict:
 def report(s, res) -> None:
     print(f"\n{'aircraft':12s} {'status':15s} {'kt':>6s} {'compile+run s':>13s}  detail")
     for name, r in res.items():
-        if r["status"] in ("PASS", "FAIL"):
+        if r["status"] in ("PASS", "FAIL", "JSBSim unconverged"):
             how = " (without propulsion)" if r["options"].get("without_propulsion") else ""
             detail = (f"worst {r['worst']}: error/bound {np.max(r['error'] / r['bound']):.3g}"
                       + how)  # fmt: skip
+            if r["status"] == "JSBSim unconverged":
+                detail += (f"; JSBSim {r['unconverged']}: |1200 - 4800 Hz| / "
+                           f"(|120 - 4800 Hz|/4 + floor) {r['convergence']:.3g}")  # fmt: skip
             print(f"{name:12s} {r['status']:15s} {r['airspeed_kt']:6.0f} {r['fly_s']:13.1f}  "
                   f"{detail}")  # fmt: skip
         else:
             print(f"{name:12s} {r['status']:15s} {'':6s} {'':13s}  {r['reason'][:150]}")
     counts = {k: sum(r["status"] == k for r in res.values()) for k in
-              ("PASS", "FAIL", "refused", "jaxaero failed", "jsbsim failed")}  # fmt: skip
+              ("PASS", "FAIL", "JSBSim unconverged", "refused", "jaxaero failed",
+               "jsbsim failed")}  # fmt: skip
     summary = ", ".join(f"{k} {v}" for k, v in counts.items())
     print(f"\n{len(res)} aircraft, K = {s.k:g}: {summary}")
 
