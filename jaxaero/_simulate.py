@@ -583,14 +583,18 @@ def _simulate(
     if takes_events and margins(t0, y0, limits0):
         # One condition, the least margin (fewer branches in the root find: compile time);
         # which one it was is read from the state where the flight stopped. The event time
-        # to about sqrt(eps) s (1.5e-8 s in float64).
+        # to about sqrt(eps) s (1.5e-8 s in float64), by bisection on the last step (where
+        # the margin changed sign): Newton's method there linearises the condition, which
+        # inside jax.shard_map fails equinox's closure-conversion check ("called with
+        # different dynamic arguments"; the basis vector lacks the manual mesh's sharding),
+        # and bisection's program is the smaller one.
         tol = float(np.sqrt(np.finfo(t0.dtype).eps))
         float_dtype = jnp.result_type(float)
         event = diffrax.Event(
             # In the default float dtype: diffrax pads the condition with a Python 0.0 in
             # its root find, which must have the same dtype (a float32 flight under x64).
             lambda t, y, args, **kw: _least(margins(t, unravel(y))).astype(float_dtype),
-            root_finder=optx.Newton(rtol=tol, atol=tol),
+            root_finder=optx.Bisection(rtol=0.0, atol=tol),
             direction=False,
         )
 

@@ -157,6 +157,29 @@ def test_ground_contact_ends_the_flight_with_its_own_code(glide):
     np.testing.assert_allclose(float(again.altitude[-1]), 0.0, atol=2e-3)
 
 
+def test_ground_contact_inside_shard_map(glide):
+    """The event's root find traces inside ``jax.shard_map`` (one solver loop per device,
+    as the throughput benchmarks fly; with Newton's method it failed equinox's
+    closure-conversion check) and ends the flight at the same time as without it."""
+    from jax.sharding import Mesh, PartitionSpec
+
+    y0, tr = glide
+    mesh = Mesh(np.array(jax.devices()[:1]), ("batch",))
+
+    def fly(y):
+        out = ja.simulate(POINT, y, t1=10.0, throw=False)
+        return out.t_end, out.termination
+
+    batched = jax.tree.map(lambda a: jnp.stack([a, a]), y0)
+    spec = PartitionSpec("batch")
+    t_end, code = jax.jit(
+        jax.shard_map(jax.vmap(fly), mesh=mesh, in_specs=spec, out_specs=spec, check_vma=False)
+    )(batched)
+    assert list(np.asarray(code)) == [1, 1]  # ground_contact
+    # Both locate the sign change of the same margin to 1.5e-8 s.
+    np.testing.assert_allclose(np.asarray(t_end), float(tr.t_end), rtol=0, atol=1e-7)
+
+
 def test_ground_contact_with_throw_names_cause_and_time(glide):
     y0, _ = glide
     with pytest.raises(RuntimeError, match=r"reached the ground .* at t = 2\.48\d* s.*throw=False"):
