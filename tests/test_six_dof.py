@@ -29,35 +29,93 @@ MANOEUVRE = ja.controls.Schedule(
 )
 
 
+# Compilation, not flying, is most of this file's time: flights that differ only in array
+# values (a pytree's leaves) share one compiled program; a Python float field, a pytree
+# structure or an array shape is part of the program. The helpers below give flights of
+# different tests the same structure and shapes where the physics allows it.
+
+
+def with_array_constants(earth):
+    """``earth`` with its float constants (origin, radius, rotation, gravitation) as
+    float64 arrays: leaves of the compiled flight instead of constants in it, so that
+    earths of one class share a program. The same numbers, so the same flight."""
+    return jax.tree.map(lambda x: jnp.asarray(x, float) if isinstance(x, float) else x, earth)
+
+
+def on_knots(schedule, times):
+    """The piecewise-linear ``schedule`` with knots at ``times`` (a superset of its own
+    knots: the same function), every input an array over them."""
+    times = jnp.asarray(times, float)
+    values = jax.tree.map(lambda v: jnp.broadcast_to(v, times.shape), schedule(times))
+    return ja.controls.Schedule(times, values)
+
+
+#: The open-loop manoeuvre on the knots of the Half-Cuban Eight replay schedule (201 knots,
+#: every 0.05 s over its 10 s), so that the rough-air comparisons below share programs.
+MANOEUVRE_201 = on_knots(MANOEUVRE, np.linspace(0.0, 10.0, 201))
+
+#: Knots per point-mass manoeuvre (the Half-Cuban Eight's 11) and save times per autopilot
+#: flight: the loop, the Half-Cuban Eight and the vertical roll share one compiled flight.
+MANOEUVRE_KNOTS = 11
+AUTOPILOT_SAMPLES = 401
+
+
+def padded(schedule, n=MANOEUVRE_KNOTS):
+    """``schedule`` with knots appended 1 s apart after its end, at its last values: the
+    same inputs (a Schedule holds its last values), ``n`` knots. Fly it to the original
+    end, ``schedule.times[-1]``."""
+    extra = n - schedule.times.shape[0]
+    times = jnp.concatenate([schedule.times, schedule.times[-1] + 1.0 + jnp.arange(extra)])
+
+    def pad(v):
+        return v if v.ndim == 0 else jnp.concatenate([v, jnp.full(extra, v[-1])])
+
+    return ja.controls.Schedule(times, jax.tree.map(pad, schedule.values))
+
+
+#: The flat Earth of the rough-air comparisons.
+FLAT = with_array_constants(ja.FlatEarth())
+
+
+def constant_inputs(**values):
+    """``ConstantInputs`` of float64 arrays, as ``trim`` returns its inputs (a weakly typed
+    Python scalar would make another program): the trim flights below and the flights of
+    the saturation test share programs."""
+    inputs = jax.tree.map(lambda x: jnp.asarray(x, float), ja.SixDofInputs(**values))
+    return ja.controls.ConstantInputs(inputs)
+
+
+#: Save times of the flights that share those programs: the aerobatic's 17 over the tail
+#: slide's 8 s, the F-16's 31 over its pull's 3 s. (``throw=False`` in all of them: each
+#: then asserts success itself.)
+AEROBATIC_SAMPLES = 17
+F16_SAMPLES = 31
+
+
+#: The earths of the two rough-air comparisons (this test's, the replay's below) by class:
+#: the flights on one earth class are flown together (``rough_air_flights``).
+ROUGH_AIR_EARTHS = {
+    "FlatEarth()": (FLAT, FLAT),
+    "WGS84": (
+        with_array_constants(ja.WGS84(origin_latitude=0.7)),
+        with_array_constants(ja.WGS84(origin_latitude=-0.4)),
+    ),
+}
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("earth", [ja.FlatEarth(), ja.WGS84(origin_latitude=0.7)], ids=str)
-def test_sequential_equals_reference_in_varying_wind(earth):
+def test_sequential_equals_reference_in_varying_wind(rough_air_flights):
     """Same aircraft and inputs through shear, downburst, travelling gust and turbulence.
 
     The reference model uses no wind time derivative, so agreement to integration
     tolerance proves the sequential model's wind terms, including the air's rotation in
     the damping (DESIGN §8 rung 6). Measured at rtol = atol = 1e-10: 4e-10 m on the flat
     Earth; on WGS-84 up to 4e-7 m/s in velocity, where the C¹-only gust's kinks meet
-    different step sequences in the two models; the bounds allow for that.
+    different step sequences in the two models; the bounds allow for that. (Flown in
+    ``rough_air_flights`` with the replay's below: the manoeuvre on 201 knots, the same
+    inputs, 41 save times; flat Earth, and WGS-84 at 0.7 rad latitude.)
     """
-    wind = rough_air()
-    seq = ja.SixDofSequential(AEROBATIC, earth=earth)
-    ref = ja.SixDofReference(AEROBATIC, earth=earth)
-    kw = dict(
-        position_n=(0.0, 0.0, -800.0),
-        airspeed=80.0,
-        course=0.3,
-        alpha=0.05,
-        body_rates=(0.1, 0.05, 0.0),
-        wind=wind,
-    )
-    ts = jnp.linspace(0.0, 10.0, 21)
-    a = ja.simulate(
-        seq, seq.initial_state(**kw), t1=10.0, ts=ts, wind=wind, controls=MANOEUVRE, **TIGHT
-    )
-    b = ja.simulate(
-        ref, ref.initial_state(**kw), t1=10.0, ts=ts, wind=wind, controls=MANOEUVRE, **TIGHT
-    )
+    a, b = rough_air_flights["varying_wind"]
     assert np.ptp(np.asarray(a.bank)) > 0.3 and np.ptp(np.asarray(a.wind_o), axis=0).max() > 5
     np.testing.assert_allclose(a.position_n, b.position_n, atol=2e-6)
     np.testing.assert_allclose(a.velocity_o, b.velocity_o, atol=2e-6)
@@ -68,18 +126,33 @@ def test_sequential_equals_reference_in_varying_wind(earth):
 
 
 @pytest.fixture(scope="module")
-def autopilot_loops():
+def autopilot_flights():
+    """The autopilot's flights in still air, flown together: the loop (SixDofSequential and
+    SixDofReference), the Half-Cuban Eight and the vertical roll (SixDofSequential). The
+    manoeuvres padded to the same knots and saved at the same number of times, so the
+    three sequential flights are one compiled program. name -> (trajectory, manoeuvre)."""
     seq = ja.SixDofSequential(AEROBATIC)
     ref = ja.SixDofReference(AEROBATIC)
-    man = ja.controls.loop()
-    t1 = float(man.times[-1])
-    ts = jnp.linspace(0.0, t1, 401)
     kw = dict(position_n=(0.0, 0.0, -1000.0), airspeed=90.0, alpha=0.04, throttle=1.0)
-    out = []
-    for m in (seq, ref):
-        ap = ja.controls.Autopilot(man, m)
-        out.append(ja.simulate(m, m.initial_state(**kw), t1=t1, ts=ts, controls=ap, **TIGHT))
+    flights = {
+        "loop": (seq, ja.controls.loop()),
+        "loop_reference": (ref, ja.controls.loop()),
+        "half_cuban_eight": (seq, ja.controls.half_cuban_eight()),
+        "vertical_roll": (seq, ja.controls.vertical_climb_with_roll()),
+    }
+    out = {}
+    for name, (m, man) in flights.items():
+        t1 = float(man.times[-1])  # the manoeuvre's own end, not the padding's
+        ts = jnp.linspace(0.0, t1, AUTOPILOT_SAMPLES)
+        ap = ja.controls.Autopilot(padded(man), m)
+        tr = ja.simulate(m, m.initial_state(**kw), t1=t1, ts=ts, controls=ap, **TIGHT)
+        out[name] = (tr, man)
     return out
+
+
+@pytest.fixture(scope="module")
+def autopilot_loops(autopilot_flights):
+    return autopilot_flights["loop"][0], autopilot_flights["loop_reference"][0]
 
 
 @pytest.mark.slow
@@ -103,13 +176,19 @@ def test_sequential_flies_the_loop_and_agrees_with_reference(autopilot_loops):
 
 @pytest.mark.slow
 def test_galilean_shift_six_dof():
-    """Steady horizontal wind on a flat Earth: the still-air flight shifted by V_W t."""
+    """Steady horizontal wind on a flat Earth: the still-air flight shifted by V_W t.
+
+    Still air as a Constant wind of zero: the same compiled flight as the windy one.
+    """
     seq = ja.SixDofSequential(AEROBATIC)
     w = jnp.array([6.0, -9.0, 0.0])
     wind = ja.wind.Constant(velocity_n=w)
+    calm = ja.wind.Constant(velocity_n=jnp.zeros(3))
     ts = jnp.linspace(0.0, 10.0, 11)
     kw = dict(position_n=(0.0, 0.0, -800.0), airspeed=80.0, alpha=0.05)
-    still = ja.simulate(seq, seq.initial_state(**kw), t1=10.0, ts=ts, controls=MANOEUVRE, **TIGHT)
+    still = ja.simulate(
+        seq, seq.initial_state(**kw), t1=10.0, ts=ts, wind=calm, controls=MANOEUVRE, **TIGHT
+    )
     windy = ja.simulate(
         seq,
         seq.initial_state(wind=wind, **kw),
@@ -227,11 +306,19 @@ def test_f16_trim_502_fps_and_it_stays_put():
 def test_trims_hold_for_30_seconds(aircraft, speeds):
     """Level trims at several speeds (US76, flat Earth) hold: 30 s drift below 1e-3 m."""
     model = ja.SixDofSequential(aircraft)
+    n = AEROBATIC_SAMPLES if aircraft is AEROBATIC else F16_SAMPLES
     for v in speeds:
         r = ja.trim(model, airspeed=v, altitude=1000.0)
         tr = ja.simulate(
-            model, r.state, t1=30.0, ts=jnp.linspace(0.0, 30.0, 4), controls=r.inputs, **TIGHT
+            model,
+            r.state,
+            t1=30.0,
+            ts=jnp.linspace(0.0, 30.0, n),
+            controls=r.inputs,
+            throw=False,
+            **TIGHT,
         )
+        assert tr.success
         np.testing.assert_allclose(tr.altitude, 1000.0, atol=1e-3)
         np.testing.assert_allclose(tr.airspeed, v, atol=1e-5)
 
@@ -243,8 +330,9 @@ def test_turning_and_climbing_trims():
     so there the trim residual must vanish and the initial climb rate equal V sin γ."""
     model = ja.SixDofSequential(AEROBATIC)
     r = ja.trim(model, airspeed=70.0, altitude=1000.0, turn_rate=0.1)
-    ts = jnp.linspace(0.0, 10.0, 3)
-    tr = ja.simulate(model, r.state, t1=10.0, ts=ts, controls=r.inputs, **TIGHT)
+    ts = jnp.linspace(0.0, 10.0, AEROBATIC_SAMPLES)
+    tr = ja.simulate(model, r.state, t1=10.0, ts=ts, controls=r.inputs, throw=False, **TIGHT)
+    assert tr.success
     np.testing.assert_allclose(tr.course[-1], 1.0, atol=1e-6)
     np.testing.assert_allclose(tr.bank, r.bank, atol=1e-7)
     np.testing.assert_allclose(r.bank, np.arctan(70.0 * 0.1 / 9.80665), rtol=0.02)
@@ -257,6 +345,49 @@ def test_turning_and_climbing_trims():
     # A turn beyond the available thrust has no trim, and says so.
     with pytest.raises(ValueError, match="no steady flight"):
         ja.trim(model, airspeed=80.0, altitude=1000.0, inclination=0.05, turn_rate=0.2)
+
+
+@pytest.mark.slow
+def test_saturation_table_range_flag_and_sideslip_singularity():
+    """Commands beyond the limits are saturated; α beyond the F-16 tables is flagged;
+    the sequential model stops with an event (not NaN) as β approaches 90°. (Next to the
+    trim flights, whose programs its F-16 pull and tail slide share.)"""
+    f16 = ja.aircraft.f16()
+    seq = ja.SixDofSequential(f16)
+    y0 = seq.initial_state(position_n=(0.0, 0.0, -3000.0), airspeed=150.0, alpha=0.05, throttle=0.5)
+    hard = constant_inputs(elevator=-1.0, throttle=0.5)  # −57° commanded
+    ts = jnp.linspace(0.0, 3.0, F16_SAMPLES)
+    tr = ja.simulate(seq, y0, t1=3.0, ts=ts, controls=hard, throw=False)
+    np.testing.assert_allclose(tr.inputs.elevator, -25.0 * DEG)
+    beyond = np.asarray(tr.alpha) > 45.0 * DEG
+    assert beyond.any(), "the pull should take α past the 45° table edge"
+    in_range = np.asarray(tr.aero_in_range)
+    assert not in_range[beyond].any() and in_range[:5].all()
+    # A tail slide: straight up at 40 m/s with the engine idle, V_A -> 0. The sequential
+    # model stops with an event (not NaN) where the reference model flies on.
+    aero_seq = ja.SixDofSequential(AEROBATIC)
+    up = dict(position_n=(0.0, 0.0, -1000.0), airspeed=40.0, inclination=np.pi / 2)
+    idle = constant_inputs()
+    ts = jnp.linspace(0.0, 8.0, AEROBATIC_SAMPLES)
+    tr2 = ja.simulate(
+        aero_seq, aero_seq.initial_state(**up), t1=8.0, ts=ts, controls=idle, throw=False
+    )
+    assert tr2.result == diffrax.RESULTS.event_occurred
+    assert not bool(tr2.success)
+    assert np.isfinite(np.asarray(tr2.airspeed[:4])).all()
+    with pytest.raises(Exception, match="singularity"):
+        ja.simulate(aero_seq, aero_seq.initial_state(**up), t1=8.0, controls=idle)
+    ref = ja.SixDofReference(AEROBATIC)
+    tr3 = ja.simulate(ref, ref.initial_state(**up), t1=8.0, ts=ts, controls=idle)
+    assert tr3.success and float(tr3.airspeed.min()) < 5.0
+    # Sideslip past max_sideslip: also an event.
+    narrow = ja.SixDofSequential(AEROBATIC, max_sideslip=0.3)
+    kick = ja.controls.ConstantInputs(ja.SixDofInputs(rudder=-0.5, throttle=0.5))
+    y_kick = narrow.initial_state(position_n=(0.0, 0.0, -1000.0), airspeed=60.0, beta=0.2)
+    tr4 = ja.simulate(
+        narrow, y_kick, t1=5.0, ts=jnp.linspace(0.0, 5.0, 11), controls=kick, throw=False
+    )
+    assert tr4.result == diffrax.RESULTS.event_occurred
 
 
 def test_trim_below_stall_speed_fails_clearly():
@@ -316,7 +447,8 @@ def test_nesc_dropped_sphere_from_rest(shared_dir, case):
         chord=0.5 * FT,
     )
     folder, make_earth = NESC[case]
-    model = ja.SixDofReference(sphere, earth=make_earth())
+    # The earths' constants as arrays: one compiled flight for the three cases.
+    model = ja.SixDofReference(sphere, earth=with_array_constants(make_earth()))
     y0 = model.initial_state(
         latitude=0.0, longitude=0.0, altitude=30000.0 * FT, velocity_o=jnp.zeros(3)
     )
@@ -438,63 +570,62 @@ def test_inertia_must_be_symmetric_positive_definite():
         )
 
 
-@pytest.mark.slow
-def test_saturation_table_range_flag_and_sideslip_singularity():
-    """Commands beyond the limits are saturated; α beyond the F-16 tables is flagged;
-    the sequential model stops with an event (not NaN) as β approaches 90°."""
-    f16 = ja.aircraft.f16()
-    seq = ja.SixDofSequential(f16)
-    y0 = seq.initial_state(position_n=(0.0, 0.0, -3000.0), airspeed=150.0, alpha=0.05, throttle=0.5)
-    hard = ja.controls.ConstantInputs(
-        ja.SixDofInputs(elevator=-1.0, throttle=0.5)
-    )  # −57° commanded
-    tr = ja.simulate(seq, y0, t1=3.0, ts=jnp.linspace(0.0, 3.0, 31), controls=hard, throw=False)
-    np.testing.assert_allclose(tr.inputs.elevator, -25.0 * DEG)
-    beyond = np.asarray(tr.alpha) > 45.0 * DEG
-    assert beyond.any(), "the pull should take α past the 45° table edge"
-    in_range = np.asarray(tr.aero_in_range)
-    assert not in_range[beyond].any() and in_range[:5].all()
-    # A tail slide: straight up at 40 m/s with the engine idle, V_A -> 0. The sequential
-    # model stops with an event (not NaN) where the reference model flies on.
-    aero_seq = ja.SixDofSequential(AEROBATIC)
-    up = dict(position_n=(0.0, 0.0, -1000.0), airspeed=40.0, inclination=np.pi / 2)
-    idle = ja.controls.ConstantInputs(ja.SixDofInputs())
-    ts = jnp.linspace(0.0, 8.0, 17)
-    tr2 = ja.simulate(
-        aero_seq, aero_seq.initial_state(**up), t1=8.0, ts=ts, controls=idle, throw=False
-    )
-    assert tr2.result == diffrax.RESULTS.event_occurred
-    assert not bool(tr2.success)
-    assert np.isfinite(np.asarray(tr2.airspeed[:4])).all()
-    with pytest.raises(Exception, match="singularity"):
-        ja.simulate(aero_seq, aero_seq.initial_state(**up), t1=8.0, controls=idle)
-    ref = ja.SixDofReference(AEROBATIC)
-    tr3 = ja.simulate(ref, ref.initial_state(**up), t1=8.0, ts=ts, controls=idle)
-    assert tr3.success and float(tr3.airspeed.min()) < 5.0
-    # Sideslip past max_sideslip: also an event.
-    narrow = ja.SixDofSequential(AEROBATIC, max_sideslip=0.3)
-    kick = ja.controls.ConstantInputs(ja.SixDofInputs(rudder=-0.5, throttle=0.5))
-    y_kick = narrow.initial_state(position_n=(0.0, 0.0, -1000.0), airspeed=60.0, beta=0.2)
-    tr4 = ja.simulate(
-        narrow, y_kick, t1=5.0, ts=jnp.linspace(0.0, 5.0, 11), controls=kick, throw=False
-    )
-    assert tr4.result == diffrax.RESULTS.event_occurred
-
-
 @pytest.fixture(scope="module")
-def cuban_inputs():
+def cuban_inputs(autopilot_flights):
     """The inputs the autopilot applies flying the Half-Cuban Eight in still air."""
-    seq = ja.SixDofSequential(AEROBATIC)
-    man = ja.controls.half_cuban_eight()
-    t1 = float(man.times[-1])
-    ts = jnp.linspace(0.0, t1, 201)
-    y0 = seq.initial_state(position_n=(0.0, 0.0, -1000.0), airspeed=90.0, alpha=0.04, throttle=1.0)
-    tr = ja.simulate(seq, y0, t1=t1, ts=ts, controls=ja.controls.Autopilot(man, seq), **TIGHT)
-    return tr, ja.controls.Schedule(ts, tr.inputs)
+    tr, man = autopilot_flights["half_cuban_eight"]
+    assert man.times.shape[0] == MANOEUVRE_KNOTS  # not padded
+    ts = jnp.linspace(0.0, float(man.times[-1]), AUTOPILOT_SAMPLES)
+    # The replay schedule on every other save time: 201 knots, as MANOEUVRE_201.
+    inputs = jax.tree.map(lambda v: v[::2], tr.inputs)
+    return tr, ja.controls.Schedule(ts[::2], inputs)
+
+
+@pytest.fixture(scope="module", params=list(ROUGH_AIR_EARTHS))
+def rough_air_flights(request, cuban_inputs):
+    """The two rough-air comparisons on one earth class, flown together: their four
+    flights are two compiled programs (SixDofSequential, SixDofReference; the same
+    schedule knots and save times, the earth's constants arrays). name -> (sequential
+    trajectory, reference trajectory)."""
+    _, schedule = cuban_inputs
+    earth_varying, earth_replay = ROUGH_AIR_EARTHS[request.param]
+    cases = {
+        # test_sequential_equals_reference_in_varying_wind
+        "varying_wind": (
+            earth_varying,
+            rough_air(),
+            MANOEUVRE_201,
+            dict(
+                position_n=(0.0, 0.0, -800.0),
+                airspeed=80.0,
+                course=0.3,
+                alpha=0.05,
+                body_rates=(0.1, 0.05, 0.0),
+            ),
+        ),
+        # test_sequential_equals_reference_aerobatic_manoeuvre_in_rough_air
+        "replay": (
+            earth_replay,
+            rough_air(3),
+            schedule,
+            dict(position_n=(0.0, 0.0, -1000.0), airspeed=90.0, alpha=0.04, throttle=1.0),
+        ),
+    }
+    out = {}
+    for name, (earth, wind, controls, kw) in cases.items():
+        t1 = float(controls.times[-1])
+        ts = jnp.linspace(0.0, t1, 41)
+        pair = []
+        for cls in (ja.SixDofSequential, ja.SixDofReference):
+            m = cls(AEROBATIC, earth=earth)
+            y0 = m.initial_state(wind=wind, **kw)
+            pair.append(ja.simulate(m, y0, t1=t1, ts=ts, wind=wind, controls=controls, **TIGHT))
+        out[name] = tuple(pair)
+    return out
 
 
 @pytest.mark.slow
-def test_autopilot_flies_point_mass_manoeuvres(cuban_inputs):
+def test_autopilot_flies_point_mass_manoeuvres(cuban_inputs, autopilot_flights):
     """The point-mass Half-Cuban Eight and vertical roll flown by SixDofSequential + Autopilot.
 
     The autopilot lags the point mass (attitude dynamics), so the bounds are those of a
@@ -505,12 +636,9 @@ def test_autopilot_flies_point_mass_manoeuvres(cuban_inputs):
     assert tr.success
     assert abs(np.degrees(np.cos(tr.course[-1])) + np.degrees(1.0)) < np.degrees(1 - np.cos(0.18))
     assert abs(np.degrees(tr.bank[-1])) < 10.0 and abs(np.degrees(tr.inclination[-1])) < 5.0
-    seq = ja.SixDofSequential(AEROBATIC)
-    man = ja.controls.vertical_climb_with_roll()
-    t1 = float(man.times[-1])
-    y0 = seq.initial_state(position_n=(0.0, 0.0, -1000.0), airspeed=90.0, alpha=0.04, throttle=1.0)
-    ts = jnp.linspace(0.0, t1, 201)
-    vr = ja.simulate(seq, y0, t1=t1, ts=ts, controls=ja.controls.Autopilot(man, seq), **TIGHT)
+    vr, man = autopilot_flights["vertical_roll"]
+    assert vr.success
+    ts = jnp.linspace(0.0, float(man.times[-1]), AUTOPILOT_SAMPLES)
     rolling = (ts > man.times[4]) & (ts < man.times[7])
     bank = np.degrees(np.unwrap(np.asarray(vr.bank)[np.asarray(rolling)]))
     assert np.ptp(bank) > 300.0
@@ -518,24 +646,12 @@ def test_autopilot_flies_point_mass_manoeuvres(cuban_inputs):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("earth", [ja.FlatEarth(), ja.WGS84(origin_latitude=-0.4)], ids=str)
-def test_sequential_equals_reference_aerobatic_manoeuvre_in_rough_air(cuban_inputs, earth):
+def test_sequential_equals_reference_aerobatic_manoeuvre_in_rough_air(rough_air_flights):
     """The Half-Cuban Eight's control inputs replayed open loop through downburst, travelling
     gust and turbulence: both models fly through γ = ±90° and inverted flight and agree to
-    integration tolerance (bounds as in the test above, for the gust's kinks)."""
-    _, schedule = cuban_inputs
-    wind = rough_air(3)
-    seq = ja.SixDofSequential(AEROBATIC, earth=earth)
-    ref = ja.SixDofReference(AEROBATIC, earth=earth)
-    t1 = float(schedule.times[-1])
-    ts = jnp.linspace(0.0, t1, 41)
-    kw = dict(position_n=(0.0, 0.0, -1000.0), airspeed=90.0, alpha=0.04, throttle=1.0, wind=wind)
-    a = ja.simulate(
-        seq, seq.initial_state(**kw), t1=t1, ts=ts, wind=wind, controls=schedule, **TIGHT
-    )
-    b = ja.simulate(
-        ref, ref.initial_state(**kw), t1=t1, ts=ts, wind=wind, controls=schedule, **TIGHT
-    )
+    integration tolerance (bounds as in the test above, for the gust's kinks). Flown in
+    ``rough_air_flights``: flat Earth, and WGS-84 at −0.4 rad latitude."""
+    a, b = rough_air_flights["replay"]
     assert np.degrees(np.max(np.abs(np.asarray(a.inclination)))) > 60.0
     assert np.min(np.cos(np.asarray(a.bank))) < -0.9  # inverted on the way
     np.testing.assert_allclose(a.position_n, b.position_n, atol=2e-5)
