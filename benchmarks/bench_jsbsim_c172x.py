@@ -73,6 +73,9 @@ def parse_args(argv=None):
     p.add_argument("--xla-defaults", action="store_true",
                    help=f"keep XLA's default CPU code generation (not {FAST_COMPILE})")  # fmt: skip
     p.add_argument("--rounds", type=int, default=2, help="interleaved forward/gradient rounds")
+    p.add_argument("--spmd", action="store_true",
+                   help="throughput as one jit(vmap) loop partitioned over the devices "
+                   "(default: one solver loop per device, shard_map)")  # fmt: skip
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--json", metavar="PATH")
     p.add_argument("--quick", action="store_true", help="smoke run: N = 8, 5 s flights")
@@ -121,6 +124,14 @@ def flight(s, gain, start, fdm, origin) -> Flight:
             trim[k] = fdm[k]
         except KeyError:  # an input JSBSim does not have (an excluded system's)
             trim[k] = dict(model.input_defaults)[k]
+    # The FCS states from JSBSim's component values at the start (as fly_jsbsim records
+    # them; after JSBSim's trim they are at rest for the trimmed commands).
+    start = dict(start)
+    for n in model.fcs_value_properties if model.dynamic else ():
+        try:
+            start.setdefault(n, fdm[n])
+        except KeyError:  # an input JSBSim does not have (an excluded system's)
+            start.setdefault(n, dict(model.input_defaults)[n])
     y0 = fl.start_state(model, start, trim)
     # JSBSim keeps its (kinematic) velocity when the wind comes on after the calm trim;
     # jaxaero's state is air-relative: its start in each wind has JSBSim's ground velocity.
@@ -242,9 +253,11 @@ def accuracy(s, flights, winds, pool, ncores, origin) -> dict:
 def throughput(s, f: Flight, winds) -> dict:
     n = jax.tree.leaves(winds)[0].shape[0]
     fn = lambda w: final(f, s, w)
-    # jit(vmap) over winds placed along the device mesh (SPMD-partitioned): the c172x's
-    # event root-find does not trace inside shard_map (h.per_device; see README.md).
-    solve, placed = jax.jit(jax.vmap(fn)), h.shard_batch(winds)[0]
+    # One solver loop per device (shard_map, h.per_device), each over its share of the
+    # batch; --spmd: one jit(vmap) loop over all winds placed along the device mesh,
+    # partitioned by XLA (every iteration then waits for the slowest flight anywhere).
+    solve = jax.jit(jax.vmap(fn)) if s.spmd else h.per_device(fn)
+    placed = h.shard_batch(winds)[0]
     compiled, compile_s = h.compile_timed(solve, placed)
     best = h.best_of(compiled, placed, min_runs=1, max_runs=1)
     steps = np.asarray(best.out["steps"])
@@ -406,10 +419,12 @@ def measure(s) -> dict:
         return res
     with jc.pool(ncores, rates=(120, 1200)) as pool:
         jc.run_pass(pool, jsbsim_tasks(s, winds, range(ncores), 120, 0, origin), ncores)  # warm
-        t = time.perf_counter()
-        res["accuracy"] = accuracy(s, flights, winds, pool, ncores, origin)
-        print(f"accuracy flights done in {time.perf_counter() - t:.0f} s; {h.uptime()}", flush=True)
-        report_accuracy(s, res["accuracy"])
+        if s.compare:  # --compare 0: no accuracy flights
+            t = time.perf_counter()
+            res["accuracy"] = accuracy(s, flights, winds, pool, ncores, origin)
+            print(f"accuracy flights done in {time.perf_counter() - t:.0f} s; {h.uptime()}",
+                  flush=True)  # fmt: skip
+            report_accuracy(s, res["accuracy"])
         runs = []
         for g in s.gains:
             for n in s.high_gain_sizes if g >= 1000 else s.sizes:
