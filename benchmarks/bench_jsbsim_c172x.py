@@ -126,12 +126,7 @@ def flight(s, gain, start, fdm, origin) -> Flight:
             trim[k] = dict(model.input_defaults)[k]
     # The FCS states from JSBSim's component values at the start (as fly_jsbsim records
     # them; after JSBSim's trim they are at rest for the trimmed commands).
-    start = dict(start)
-    for n in model.fcs_value_properties if model.dynamic else ():
-        try:
-            start.setdefault(n, fdm[n])
-        except KeyError:  # an input JSBSim does not have (an excluded system's)
-            start.setdefault(n, dict(model.input_defaults)[n])
+    start = {**fl.fcs_values(model, fdm), **start}
     y0 = fl.start_state(model, start, trim)
     # JSBSim keeps its (kinematic) velocity when the wind comes on after the calm trim;
     # jaxaero's state is air-relative: its start in each wind has JSBSim's ground velocity.

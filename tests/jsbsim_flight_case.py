@@ -117,6 +117,19 @@ def _engine_properties(model):
     return out
 
 
+def fcs_values(model, fdm) -> dict:
+    """JSBSim's values of the properties ``model.fcs_from_values`` sets the FCS states from
+    (``model.fcs_value_properties``); an input JSBSim does not have (e.g. an excluded
+    system's) at the model's default."""
+    out = {}
+    for n in model.fcs_value_properties if model.dynamic else ():
+        try:
+            out[n] = fdm[n]
+        except KeyError:
+            out[n] = dict(model.input_defaults)[n]
+    return out
+
+
 def fly_jsbsim(case, model, rate, ic, commands, times, offsets, duration, sample):
     """JSBSim at ``ic`` (trimmed by ``do_simple_trim`` if ``case.powered``, else with
     ``commands`` set) flown through the schedule; returns the start (one frame after the
@@ -151,11 +164,7 @@ def fly_jsbsim(case, model, rate, ic, commands, times, offsets, duration, sample
     fdm.run()
     engines = [n for _, names in _engine_properties(model) for n in names]
     start = {n: fdm[n] for n in _STATE + tuple(engines)}
-    for n in model.fcs_value_properties if model.dynamic else ():
-        try:
-            start[n] = fdm[n]
-        except KeyError:  # an input JSBSim does not have (e.g. an excluded system's)
-            start[n] = dict(model.input_defaults)[n]
+    start.update(fcs_values(model, fdm))
     trim = {}
     for k in model.input_names:
         try:
