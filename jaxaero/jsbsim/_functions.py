@@ -193,9 +193,8 @@ class Op(AbstractExpr):
 
 
 def _segment(grid: Array, key: Array):
-    """The segment of ``key`` in ``grid`` and the clamped fraction ``f`` along it: a mask
-    (``key.shape + (n - 1,)``, true at the segment ``i`` with ``grid[i] … grid[i+1]``)
-    and ``f``; ``(None, 0)`` for a grid of one point.
+    """The segment ``i`` of ``key`` in ``grid`` (``grid[i] … grid[i+1]``, ``key``'s shape)
+    and the clamped fraction ``f`` along it; ``(None, 0)`` for a grid of one point.
 
     ``i`` is the number of interior breakpoints ``≤ key`` (as ``searchsorted(grid, key,
     side="right") - 1`` clipped to ``0 … n - 2``), found by comparing with all of them
@@ -203,28 +202,31 @@ def _segment(grid: Array, key: Array):
     compiled program (dozens of lookups per evaluation, several evaluations per step, and
     their derivatives) costs more to compile than the few comparisons cost to run (the
     c172x's gradient of a 3-s flight w.r.t. its tables: 112 s to trace and compile
-    against 136 s, 0.38 s to run against 0.48 s)."""
+    against 136 s, 0.38 s to run against 0.48 s). The values at ``i`` and ``i + 1`` are
+    then gathered (`_take`): picking them with a mask over the whole table instead made
+    the c172x's vector field 15x slower (N = 1 000 flights in one ``vmap``: 32 µs per
+    flight against 2.1 µs, ``/work``'s 2-core VM), every lookup touching every value."""
     n = grid.shape[0]
     key = jnp.asarray(key)
     if n == 1:
         return None, jnp.zeros_like(key)
     i = jnp.sum(grid[1:-1] <= key[..., None], axis=-1)
-    mask = jnp.arange(n - 1) == i[..., None]
-    x0, x1 = _pick(grid[:-1], mask), _pick(grid[1:], mask)
-    return mask, jnp.clip((key - x0) / (x1 - x0), 0.0, 1.0)
+    x0, x1 = grid[i], grid[i + 1]
+    return i, jnp.clip((key - x0) / (x1 - x0), 0.0, 1.0)
 
 
-def _pick(values, mask):
-    """``values[i]`` (along the first axis) at the segment ``i`` of ``mask``: a masked sum
-    (exact: one term is not zero), whose derivative is dense, not a scatter."""
-    mask = mask.reshape(mask.shape + (1,) * (values.ndim - 1))
-    return jnp.sum(jnp.where(mask, values, 0.0), axis=mask.ndim - values.ndim)
+def _take(values, i):
+    """``values[i]`` along the first axis, elementwise in ``i``: ``values`` (n,) or
+    (n, *i.shape) (a 3-D table's layer values at the keys)."""
+    if values.ndim == 1:
+        return values[i]
+    return jnp.take_along_axis(values, jnp.expand_dims(i, 0), axis=0)[0]
 
 
-def _lerp(values, mask, f):
-    if mask is None:
+def _lerp(values, i, f):
+    if i is None:
         return values[0]
-    v0, v1 = _pick(values[:-1], mask), _pick(values[1:], mask)
+    v0, v1 = _take(values, i), _take(values, i + 1)
     return v0 + f * (v1 - v0)
 
 
@@ -241,15 +243,26 @@ class Table(AbstractExpr):
 
     def lookup(self, keys) -> Array:
         if self.layers is not None:
-            mask, f = _segment(self.layers, keys[2])
-            values = jnp.stack([t.lookup(keys) for t in self.data])
-            return _lerp(values, mask, f)
-        mask, f = _segment(self.rows, keys[0])
+            k, f = _segment(self.layers, keys[2])
+            shape = jnp.broadcast_shapes(*(jnp.shape(x) for x in keys))
+            values = jnp.stack([jnp.broadcast_to(t.lookup(keys), shape) for t in self.data])
+            k = None if k is None else jnp.broadcast_to(k, shape)
+            return _lerp(values, k, f)
+        i, f = _segment(self.rows, keys[0])
         if self.columns is None:
-            return _lerp(self.data, mask, f)
-        column_mask, g = _segment(self.columns, keys[1])
-        column = _lerp(self.data, mask, f)
-        return _lerp(column, column_mask, g)
+            return _lerp(self.data, i, f)
+        j, g = _segment(self.columns, keys[1])
+        if j is None:  # one column
+            return _lerp(self.data[:, 0], i, f)
+        if i is None:  # one row
+            return _lerp(self.data[0], j, g)
+        # The four corners, gathered from the flattened values: along the rows at columns
+        # j and j + 1, then along the columns (the arithmetic of a row-then-column lerp).
+        flat, width = jnp.ravel(self.data), self.data.shape[1]
+        at = lambda r, c: flat[r * width + c]
+        c0 = at(i, j) + f * (at(i + 1, j) - at(i, j))
+        c1 = at(i, j + 1) + f * (at(i + 1, j + 1) - at(i, j + 1))
+        return c0 + g * (c1 - c0)
 
     def __call__(self, env):
         return self.lookup([k(env) for k in self.keys])
