@@ -76,6 +76,43 @@ def test_table_derivatives_are_interpolation_weights(aero):
             )
 
 
+@pytest.mark.parametrize("shape", [(1, 5), (6, 1), (1, 1), (6, 5)])
+@pytest.mark.parametrize("layers", [None, (0.0,), (-1.0, 0.5, 2.0)])
+def test_lookup_of_any_shape_is_the_separable_interpolation(shape, layers):
+    """Synthetic 2-D and 3-D tables, with one row, one column, one layer (the branches of
+    ``Table.lookup``): the value at keys inside, at and beyond the breakpoints, elementwise
+    over arrays of keys and under ``vmap``, is ``Σ w_l w_r w_c data`` with ``np.interp``'s
+    weights of each key (an independent interpolator). Tolerance 1e-14: sums of a few
+    float64 products."""
+    rng = np.random.default_rng(1)
+    rows = np.sort(rng.uniform(-1.0, 1.0, shape[0]))
+    cols = np.sort(rng.uniform(0.0, 5.0, shape[1]))
+    planes = 1 if layers is None else len(layers)
+    data = rng.normal(size=(planes, *shape))
+    table = lambda d: Table((None, None), jnp.asarray(rows), jnp.asarray(cols), jnp.asarray(d))
+    if layers is None:
+        t = table(data[0])
+    else:
+        t = Table((None,) * 3, None, None, tuple(table(d) for d in data), jnp.asarray(layers))
+    keys = [_keys(rows, rng), _keys(cols, rng), _keys(layers or (0.0,), rng)]
+    want = np.array(
+        [
+            np.einsum(
+                "l,r,c,lrc->",
+                _weights(layers or (0.0,), lk),
+                _weights(rows, rk),
+                _weights(cols, ck),
+                data,
+            )
+            for rk, ck, lk in zip(*keys, strict=True)
+        ]
+    )
+    used = keys[:2] if layers is None else keys
+    np.testing.assert_allclose(t.lookup([jnp.asarray(k) for k in used]), want, atol=1e-14)
+    per_key = jax.vmap(lambda *k: t.lookup(list(k)))(*(jnp.asarray(k) for k in used))
+    np.testing.assert_allclose(per_key, want, atol=1e-14)
+
+
 def test_aero_gradient_over_every_table_value(aero):
     """The gradient of a scalar of the c172x's force and moment (lbf, lbf ft) at a flight
     condition with respect to all its table values (every ``data`` array), along a random
