@@ -10,25 +10,30 @@ at 25 Hz with the sensor noise of ``glider_case.NOISE``; airspeed, α, q, pitch 
 fitted. The fits are not told of the turbulence; they start 10 % off.
 
 **Printed:** per derivative the truth, each method's estimate and its error in its own
-standard errors (z), and each fit's time (compilation included), σ_t from filter error.
+standard errors (z), and each fit's time (compilation included); from filter error σ_t
+and σ_g (the rms of the across-path gust gradient's rotation, ``½ ∂u/∂z``).
 
-**Measured** (2026-12-18, 2-core VM, load ~5 from other sessions; float64; 30 s, seed 0):
+**Measured** (2026-12-18, 2-core VM, another session's work beside it; float64; 30 s,
+seed 0):
 
 ==========  ======  ===================  ===================
 derivative  truth   output error (z)     filter error (z)
 ==========  ======  ===================  ===================
-CL_alpha    4.52    4.6474 (14.59)       4.5137 (−1.46)
-Cm_alpha    −0.5    −0.51661 (−4.70)     −0.49786 (0.93)
-Cm_q        −12.4   −12.427 (−0.22)      −12.766 (−4.61)
-Cm_de       −1.28   −1.3071 (−3.04)      −1.2833 (−0.56)
+CL_alpha    4.52    4.6474 (14.59)       4.5171 (−0.64)
+Cm_alpha    −0.5    −0.51661 (−4.70)     −0.50202 (−0.67)
+Cm_q        −12.4   −12.427 (−0.22)      −12.491 (−0.71)
+Cm_de       −1.28   −1.3071 (−3.04)      −1.2864 (−0.79)
 ==========  ======  ===================  ===================
 
-Output error 35.4 s (29 steps), filter error 55.0 s (44 steps, 4 rounds), both
-converged; σ_t = 0.604 ± 0.021 m/s. Filter error removes output error's biases except on
-Cm_q, 2.9 % high (4.6 standard errors): the field's pitch gust rate is half
-``∂w/∂x`` (the gust's change along the path, which the filter's gust ramp models) and
-half ``∂u/∂z`` (across it, which it does not), and the unmodelled half acts through
-Cm_q. On the 10-s log of the test the same bias is 1.6 standard errors.
+Output error 25.1 s (29 steps), filter error 50.0 s (7 steps, 3 rounds), both converged;
+σ_t = 0.543 ± 0.018 m/s, σ_g = 0.0054 ± 0.0008 rad/s. Seeds 1 and 2: filter error within
+1.69 and 1.05 standard errors on every derivative (Cm_α, Cm_δe), output error up to 28.8
+and 2.0 off (CL_α, Cm_α); 51 s each. Before the filter carried the gust gradient across
+the path as a state (``jaxaero/_identify/_filter.py``), its Cm_q was 2.9 % high here
+(−12.766, 4.6 standard errors; CL_α −1.46) and seeds 1 and 2 lay up to 6.9 and 3.6
+standard errors off (Cm_δe): the field's pitch gust rate is half ``∂w/∂x`` (along the
+path, the filter's gust ramp) and half ``∂u/∂z`` (across it), and the unmodelled half
+acted through Cm_q; filter error took 46, 51 and 42 s then (44, 27 and 10 steps).
 
 Run: ``python benchmarks/identify_turbulence.py [--duration 30] [--seed 0]``.
 """
@@ -122,7 +127,10 @@ def main() -> None:
         f"error {times['filter_error']:.1f} s ({fe.iterations} steps, {fe.rounds} rounds); "
         f"converged: {oe.success}, {fe.success}"
     )
-    print(f"filter error σ_t = {fe.turbulence_sigma:.3g} ± {fe.turbulence_stderr:.2g} m/s")
+    print(
+        f"filter error σ_t = {fe.turbulence_sigma:.3g} ± {fe.turbulence_stderr:.2g} m/s, "
+        f"σ_g = {fe.turbulence_gradient_sigma:.3g} ± {fe.turbulence_gradient_stderr:.2g} rad/s"
+    )
 
 
 if __name__ == "__main__":

@@ -11,10 +11,10 @@ Longitudinal derivatives are fitted to the longitudinal signals (``SIGNALS``).
 - Output error attributes the gust response to the parameters: at least one estimate
   lies beyond 2 of its (Cramér–Rao) standard errors from the truth.
 - Filter error (an EKF through the model with the gusts as process noise of estimated
-  intensity) lies within 2 standard errors of the truth on every fitted derivative.
-  Not by a wide margin on Cm_q (1.6 here): the filter does not model the gust gradients
-  across the path (half the pitch gust rate), which bias it by 2–3 %; on the 30-s log
-  of ``benchmarks/identify_turbulence.py`` that is 4.6 standard errors.
+  intensity, their gradient across the path a Gauss–Markov state) lies within 2 standard
+  errors of the truth on every fitted derivative (measured: up to 1.3), also on
+  realisation 1, where without the gradient state it lay 5.7 of them off on Cm_q; its
+  estimate of the gradient matches the field's own along the flown path.
 - In calm air (the same inputs and sensor noise, no turbulence) filter error agrees
   with output error within their standard errors, and its turbulence estimate is small.
 - A vane bias injected in α is recovered (``sensor_errors={"alpha": ("bias",)}``) within
@@ -63,8 +63,10 @@ def _start(model):
 
 
 def _log(turbulent: bool, seed: int = SEED):
-    """The log (module doc), turbulence realisation and noise draw ``seed``, and the σ_t
-    of a random walk with the field's mean squared increment per sample."""
+    """The log (module doc), turbulence realisation and noise draw ``seed``, the σ_t of a
+    random walk with the field's mean squared increment per sample, and the rms (per
+    component) of the air's rotation from the field's across-path gradient of the
+    along-path gust along the flown path (what the filter's σ_g models)."""
     model = ja.SixDofSequential(glider(AEROBATIC))
     alpha, gamma, elevator0 = glide_trim(AEROBATIC)
     ts = np.arange(0.0, DURATION + 1e-9, 1.0 / RATE)
@@ -99,7 +101,20 @@ def _log(turbulent: bool, seed: int = SEED):
     # along the flown path (E|Δw|² = 8 σ_t² V Δt / L: 2 along, 3 + 3 across).
     increments = np.sum(np.diff(wind_o, axis=0) ** 2, axis=1)
     equivalent = np.sqrt(np.mean(increments) * LENGTH / (8 * AIRSPEED / RATE))
-    return model, log, equivalent
+    gradient = 0.0
+    if turbulent:
+        # ∇u = Gᵀ ê (u = ê·V_W, G[i, j] = ∂V_i/∂r_j) across the path (I − ê êᵀ) gives the
+        # rotation ½ ∇⊥u × ê: two components, of ∂u/∂z and ∂u/∂y (flat Earth: N = O).
+        _, grad, _ = jax.vmap(wind.prepared().value_and_jacobian)(
+            jnp.asarray(traj.position_n), jnp.asarray(ts)
+        )
+        v_air = np.asarray(traj.velocity_o) - wind_o
+        e = v_air / np.linalg.norm(v_air, axis=1, keepdims=True)
+        along = np.einsum("kji,kj->ki", np.asarray(grad), e)
+        across = along - np.sum(along * e, axis=1, keepdims=True) * e
+        rotation = 0.5 * np.cross(across, e)
+        gradient = float(np.sqrt(np.mean(np.sum(rotation**2, axis=1)) / 2))
+    return model, log, equivalent, gradient
 
 
 @pytest.fixture(scope="module")
@@ -122,13 +137,26 @@ def _z(res):
 
 @pytest.fixture(scope="module")
 def turbulent_filter_fit(turbulent):
-    model, log, _ = turbulent
+    model, log, *_ = turbulent
+    return _fit(model, log, "filter_error")
+
+
+@pytest.fixture(scope="module")
+def other_turbulent():
+    """Realisation 1 (the rms of its across-path gradient rotation along the flown path:
+    0.0062 rad/s, realisation 0's 0.0072)."""
+    return _log(True, seed=1)
+
+
+@pytest.fixture(scope="module")
+def other_filter_fit(other_turbulent):
+    model, log, *_ = other_turbulent
     return _fit(model, log, "filter_error")
 
 
 @pytest.fixture(scope="module")
 def turbulent_fits(turbulent, turbulent_filter_fit):
-    model, log, _ = turbulent
+    model, log, *_ = turbulent
     return _fit(model, log, "output_error"), turbulent_filter_fit
 
 
@@ -151,6 +179,7 @@ def test_output_error_biased_filter_error_not(turbulent, turbulent_fits):
     assert 0 < fe.turbulence_stderr < fe.turbulence_sigma
     assert fe.turbulence_length_scale == pytest.approx(LENGTH)
     assert "turbulence intensity" in fe.report()
+    assert f"rms {fe.turbulence_gradient_sigma:.3g} ±" in fe.report()  # the gradient state's
     assert oe.turbulence_sigma is None
 
 
@@ -162,7 +191,7 @@ def test_calm_air_agrees_with_output_error(calm):
     the exact initial state and the filter weighs by its noise (measured: up to 1.4 of
     them, on Cm_q, output error's being the one 2.1 of its own from the truth). Filter
     error is within 2 standard errors of the truth here too."""
-    model, log, _ = calm
+    model, log, *_ = calm
     oe, fe = _fit(model, log, "output_error"), _fit(model, log, "filter_error")
     assert oe.success and fe.success
     for n in PARAMS:
@@ -181,7 +210,7 @@ def test_filter_error_recovers_sensor_bias(turbulent):
     derivatives stay within 2 standard errors of the truth. The bias also corrects the
     logged α the filter starts from (``_sensors.initial_corrections``); left in, it would
     start the filter 0.02 rad off in α."""
-    model, log, _ = turbulent
+    model, log, *_ = turbulent
     signals = dict(log.signals)
     signals["alpha"] = np.asarray(signals["alpha"]) + BIAS
     biased = FlightLog(log.time, signals, name="biased alpha")
@@ -194,21 +223,23 @@ def test_filter_error_recovers_sensor_bias(turbulent):
 
 
 @pytest.mark.slow  # three filter fits (one shared with test_output_error_biased_filter_error_not)
-def test_filter_error_on_two_logs(turbulent, turbulent_filter_fit):
+def test_filter_error_on_two_logs(
+    turbulent, turbulent_filter_fit, other_turbulent, other_filter_fit
+):
     """Two logs of the same manoeuvre, each through its own turbulence realisation and
     noise draw (seeds 0 and 1; equal lengths, so filtered together under ``vmap``), one
     set of derivatives and one σ_t, against the two logs fitted one at a time. The
     information of independent logs adds, so to first order the joint estimate is the
     information-weighted mean of the single-log estimates and its variance the inverse of
     the summed information: agreement within 0.5 of its standard errors and 10 % (the
-    two differ by the model's nonlinearity and the shared σ_t, 0.59 m/s against 0.53 and
-    0.64 alone; measured: 0.3 and 1 %). So the joint standard errors are smaller than one
-    log's. Not against the truth within 2 standard errors: realisation 1 alone lies 5.7 of
-    them off on Cm_q and 5.1 on Cm_de (the filter's unmodelled gust gradients, module
-    docstring), and the joint fit inherits that (2.7 and 3.5)."""
-    model, log, _ = turbulent
-    _, other, _ = _log(True, seed=1)
-    one, alone = turbulent_filter_fit, _fit(model, other, "filter_error")
+    two differ by the model's nonlinearity and the shared σ_t and σ_g, 0.58 m/s against
+    0.55 and 0.61 alone; measured: 0.13 and 1.5 %). So the joint standard errors are smaller
+    than one
+    log's. Not against the truth: the joint fit lies within 2 standard errors of it
+    (measured: 1.85 on CL_alpha, the others within 0.7), too near the bound to assert."""
+    model, log, *_ = turbulent
+    other = other_turbulent[1]
+    one, alone = turbulent_filter_fit, other_filter_fit
     both = _fit(model, [log, other], "filter_error")
     assert one.success and alone.success and both.success
     for n in PARAMS:
@@ -220,6 +251,27 @@ def test_filter_error_on_two_logs(turbulent, turbulent_filter_fit):
     assert [f["time"].size for f in both.fits] == [log.time.size, other.time.size]
     alpha = SIGNALS.index("alpha")
     np.testing.assert_array_equal(both.fits[1]["measured"][:, alpha], np.asarray(other["alpha"]))
+
+
+@pytest.mark.slow  # one filter fit, shared with test_filter_error_on_two_logs
+def test_across_path_gust_gradients(other_turbulent, other_filter_fit):
+    """The across-path gradient of the along-path gust (``∂u/∂z``, half the pitch gust rate
+    of isotropic turbulence, acting through Cm_q), on realisation 1: filter error, which
+    carries it as a Gauss–Markov state, lies within 2 standard errors of the truth on
+    every derivative (measured: up to 1.3; without that state 5.7 of them off on Cm_q
+    and 5.1 on Cm_de). Its estimate σ_g of the gradient's rotation matches the rms of
+    ``½ ∇⊥u × ê`` along the flown path (from the simulated field's own gradient, an
+    independent figure) within a factor of 2, as σ_t is held to its counterpart: the
+    field's gradients are not stationary over 10 s, nor is a band-limited field's
+    correlation that of the filter's Gauss–Markov model, so no closer agreement is
+    claimed (measured: 0.0091 ± 0.0021 rad/s against 0.0062; realisation 0: 0.0070
+    against 0.0072)."""
+    fe, gradient = other_filter_fit, other_turbulent[3]
+    assert fe.success
+    assert all(abs(z) < 2.0 for z in _z(fe).values()), _z(fe)
+    sigma_g = fe.turbulence_gradient_sigma
+    assert gradient / 2 < sigma_g < 2 * gradient, (sigma_g, gradient)
+    assert 0 < fe.turbulence_gradient_stderr < sigma_g
 
 
 def _filter_setup(model, log):
@@ -236,13 +288,13 @@ def test_theta_step_jacobian_matches_finite_differences(calm):
     Cramér–Rao bounds use; ``jax.jacfwd`` through the scan of filter steps) against
     central differences of the same residuals, step 1e-6 in each normalised unknown:
     agreement to 1e-5 of the column's norm (truncation O(h²), rounding ~1e-16/h)."""
-    model, log, _ = calm
+    model, log, *_ = calm
     fs = _filter_setup(model, log)
     n = fs.base.theta_start.shape[0]
     noise = jnp.log(jnp.asarray([NOISE[s] for s in SIGNALS]))
     # Non-weak float64 arguments, as identify passes them: the compiled filter is reused.
-    turbulence = jnp.asarray(np.log(0.5), jnp.float64)
-    _, chol, gains, _ = _filter.run_filter(jnp.zeros(n), turbulence, noise, fs)
+    process = jnp.log(jnp.asarray([0.5, 0.01], jnp.float64))  # σ_t, σ_g
+    _, chol, gains, _ = _filter.run_filter(jnp.zeros(n), process, noise, fs)
     x = jnp.full(n, 0.3)
     _, j = _filter.residuals_and_jacobian(x, fs, gains, chol)
     h = 1e-6
@@ -258,20 +310,20 @@ def test_theta_step_jacobian_matches_finite_differences(calm):
 def test_cost_gradient_matches_finite_differences(calm):
     """The derivative of the filter's negative log-likelihood (``jax.jvp``: forward mode
     through the scan of EKF steps, each with its own Jacobians) against central differences
-    in Cm_alpha's normalised unknown and in ln σ_t, step 1e-5: agreement to 1e-5
+    in Cm_alpha's normalised unknown, in ln σ_t and in ln σ_g, step 1e-5: agreement to 1e-5
     relative (the differences' truncation error is O(h²) ~ 1e-10 of the curvature)."""
-    model, log, _ = calm
+    model, log, *_ = calm
     fs = _filter_setup(model, log)
     n = fs.base.theta_start.shape[0]
     phi = jnp.concatenate(
         [
             jnp.zeros(n),
-            jnp.log(jnp.asarray([0.5])),
+            jnp.log(jnp.asarray([0.5, 0.01])),  # σ_t, σ_g
             jnp.log(jnp.asarray([NOISE[s] for s in SIGNALS])),
         ]
     )
     h = 1e-5
-    for i in (PARAMS.index("Cm_alpha"), n):
+    for i in (PARAMS.index("Cm_alpha"), n, n + 1):
         e = jnp.zeros_like(phi).at[i].set(1.0)
         _, derivative = jax.jvp(lambda p: _filter.cost(p, fs), (phi,), (e,))
         fd = (_filter.cost(phi + h * e, fs) - _filter.cost(phi - h * e, fs)) / (2 * h)
@@ -288,12 +340,12 @@ def test_cost_gradient_matches_finite_differences(calm):
     ],
 )
 def test_refused_options_name_the_argument(calm, option, value, named):
-    model, log, _ = calm
+    model, log, *_ = calm
     with pytest.raises(ValueError, match=named):
         identify(model, log, PARAMS, signals=SIGNALS, method="filter_error", **{option: value})
 
 
 def test_turbulence_scale_needs_filter_error(calm):
-    model, log, _ = calm
+    model, log, *_ = calm
     with pytest.raises(ValueError, match="turbulence_scale"):
         identify(model, log, PARAMS, signals=SIGNALS, turbulence_scale=533.4)

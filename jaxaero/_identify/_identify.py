@@ -113,14 +113,18 @@ def identify(
       samples, covariances from ``jax.jacfwd`` of the vector field), the gusts its process
       noise: a random walk with the increments of an isotropic Dryden field of intensity
       σ_t (estimated) and scale length ``turbulence_scale``, entering the model as a gust
-      ramp along the flight path (so with the gust rates that go with it). The cost is the
+      ramp along the flight path (so with the gust rates that go with it), and the gusts'
+      gradient across the path (``½ ∂u/∂z``, the pitch gust that a ramp along the path
+      lacks) as three augmented filter states, a Gauss–Markov process of rms σ_g
+      (estimated too) acting through the damping derivatives. The cost is the
       innovations' negative log-likelihood
       ``J = ½ Σ_k [ν_kᵀ S_k⁻¹ ν_k + ln det S_k]``, ``ν_k = z_k − h(y⁻_k)`` the one-step
-      prediction errors, ``S_k`` their covariance. Minimised in rounds: σ_t by a 1-D
-      search of J, θ by Levenberg–Marquardt on ``S_k^{-1/2} ν_k`` at the round's gains;
+      prediction errors, ``S_k`` their covariance. Minimised in rounds: σ_t and σ_g by
+      1-D searches of J, θ by Levenberg–Marquardt on ``S_k^{-1/2} ν_k`` at the round's gains;
       the measurement noise from the signals' second differences (held). Standard
       errors: the Cramér–Rao bounds of that Gauss–Newton information; the result also
-      carries ``turbulence_sigma`` and its ``turbulence_stderr``. Output error in
+      carries ``turbulence_sigma`` and its ``turbulence_stderr``,
+      ``turbulence_gradient_sigma`` and ``turbulence_gradient_stderr``. Output error in
       turbulence chases the gust response and its bounds are far too small; filter error
       stays within them (``tests/test_identify_filter.py``,
       ``benchmarks/identify_turbulence.py``). In calm air it agrees with output error.

@@ -120,7 +120,15 @@ def _turbulence(result) -> list[str]:
     return [
         f"turbulence intensity σ_t = {sigma:.4g} ± {result.turbulence_stderr:.2g} m/s (rms "
         f"per gust component, isotropic Dryden, L = {result.turbulence_length_scale:.4g} m; "
-        "the filter's process noise)"
+        "the filter's process noise)",
+        *(
+            [
+                f"across-path gust gradient ½ ∂u/∂z: rms {g:.3g} ± "
+                f"{result.turbulence_gradient_stderr:.2g} rad/s (the filter's augmented state)"
+            ]
+            if (g := getattr(result, "turbulence_gradient_sigma", None)) is not None
+            else []
+        ),
     ]
 
 

@@ -63,7 +63,10 @@ class IdentificationResult(eqx.Module):
     - Filter error only (else ``None``): ``turbulence_sigma``, the estimated turbulence
       intensity σ_t (m/s, rms per gust component of an isotropic Dryden field of scale
       length ``turbulence_length_scale``, m), and its Cramér–Rao ``turbulence_stderr``;
-      at the floor (1e-3 m/s) the air was calm (its standard error is then ``inf``).
+      at the floor (1e-3 m/s) the air was calm (its standard error is then ``inf``);
+      ``turbulence_gradient_sigma``, the rms of the air's rotation from the gusts'
+      gradients across the flight path (rad/s, per component: ``½ ∂u/∂z``, u along the
+      path), and its ``turbulence_gradient_stderr``.
     """
 
     values: dict
@@ -92,6 +95,8 @@ class IdentificationResult(eqx.Module):
     turbulence_sigma: float | None = None
     turbulence_stderr: float | None = None
     turbulence_length_scale: float | None = None
+    turbulence_gradient_sigma: float | None = None
+    turbulence_gradient_stderr: float | None = None
 
     @property
     def theta(self) -> np.ndarray:
