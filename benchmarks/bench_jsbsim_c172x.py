@@ -37,6 +37,7 @@ KAPPA_RANGE = (0.05, 20.0)  # wavelengths 67 km down to 168 m
 AMPLITUDES = (0.1, 0.2, 0.2)  # elevator, aileron, rudder offsets (as jsbsim_flights.py)
 SOLVERS = {"tsit5": ja.UnrolledTsit5, "tsit5-loop": diffrax.Tsit5, "kvaerno5": diffrax.Kvaerno5,
            "kvaerno3": diffrax.Kvaerno3}  # fmt: skip
+CONTROLLERS = {"i": (0.0, 1.0), "pi": (0.4, 0.3)}  # (pcoeff, icoeff)
 
 
 def parse_args(argv=None):
@@ -50,6 +51,13 @@ def parse_args(argv=None):
     p.add_argument("--gains", type=float, nargs="+", default=[1e4, 100.0],
                    help="load(tracking_gain=...) values, 1/s, each against JSBSim")  # fmt: skip
     p.add_argument("--solver", choices=tuple(SOLVERS), default="tsit5")
+    p.add_argument("--controller", choices=tuple(CONTROLLERS), default="pi",
+                   help="step-size controller: pi (pcoeff 0.4, icoeff 0.3: 20 %% fewer "
+                   "steps here, a quarter of the rejections) or i (simulate's default, "
+                   "integral)")  # fmt: skip
+    p.add_argument("--vector-field-sizes", type=int, nargs="*",
+                   help="N for the vector-field timing against the F-16 of "
+                   "bench_six_dof_vs_jsbsim.py (1000; quick 8; none to skip)")  # fmt: skip
     p.add_argument("--tol", type=float, default=1e-6, help="rtol = atol")
     p.add_argument("--modes", type=int, default=32, help="turbulence modes per field")
     p.add_argument("--intensity", default="moderate", help="MIL-F-8785C turbulence intensity")
@@ -88,6 +96,7 @@ def parse_args(argv=None):
         pairs=(1, 2),
         compare=(2, 3),
         grad_sizes=([1], [1, 100]),
+        vector_field_sizes=([8], [1000]),
     )
     return h.settings(a)
 
@@ -151,6 +160,12 @@ def flight(s, gain, start, fdm, origin) -> Flight:
 
 def simulate(f: Flight, s, wind, ts=None, adjoint=None, solver=None):
     kw = dict(adjoint=adjoint) if adjoint is not None else {}
+    if s.controller != "i":  # simulate's default is the integral controller
+        pcoeff, icoeff = CONTROLLERS[s.controller]
+        dtype = jax.tree.leaves(f.y0)[0].dtype
+        kw["stepsize_controller"] = diffrax.PIDController(
+            rtol=s.tol, atol=s.tol, pcoeff=pcoeff, icoeff=icoeff,
+            step_ts=jnp.asarray(f.controls.breakpoints, dtype))  # fmt: skip
     solver = SOLVERS[s.solver]() if solver is None else solver
     return ja.simulate(f.model, f.start(wind), t1=s.duration, ts=ts, wind=wind, controls=f.controls,
                        rtol=s.tol, atol=s.tol, solver=solver, throw=False,
@@ -393,21 +408,57 @@ def finite_difference(value, params, wind, g, seed, eps=1e-3) -> dict:
     return dict(eps=eps, ad=ad, fd=fd, rel=rel, ok=rel <= FD_TOLERANCE)
 
 
+def vector_field_cost(s, f: Flight, winds) -> list:
+    """One evaluation of the c172x's vector field (the whole JSBSim graph: tables, FCS,
+    piston engine, propeller, α̇ fixed point) for N flights in one ``jit(vmap)`` on one
+    device, against the hand-written F-16 (``SixDofSequential``, ``_six_dof.flight``,
+    through its turbulence) at the same N in the same run: µs per flight, best of 20."""
+    import _six_dof as sd
+
+    f16 = sd.flight()
+    out = []
+    for n in s.vector_field_sizes:
+        w_c172x = h.take(winds, slice(0, n))
+        w_f16 = sd.wind_batch(n, s.seed, s.modes)
+
+        def c172x(w):
+            return f.model.vector_field(0.5, f.start(w), w, f.controls)
+
+        def f16_vf(w):
+            return f16.model.vector_field(0.5, f16.y0, w, f16.controls)
+
+        row = dict(n=n)
+        for name, fn, w in (("c172x", c172x, w_c172x), ("f16", f16_vf, w_f16)):
+            compiled, _ = h.compile_timed(jax.jit(jax.vmap(fn)), w)
+            best = h.best_of(compiled, w, min_runs=20, max_runs=20, warmup=True)
+            row[name] = best.seconds / n * 1e6
+        row["ratio"] = row["c172x"] / row["f16"]
+        out.append(row)
+        print(f"  vector field, N = {n}: c172x {row['c172x']:.2f} µs per flight, F-16 "
+              f"{row['f16']:.2f} µs -> {row['ratio']:.1f}x; {h.uptime()}", flush=True)  # fmt: skip
+    return out
+
+
 # -- the script ---------------------------------------------------------------------------
 
 
 def measure(s) -> dict:
     ncores = os.cpu_count() or 1
     print(f"c172x against JSBSim, {s.duration:g} s flights, {s.solver} rtol = atol = {s.tol:g}, "
+          f"controller {s.controller}, "
           f"{len(jax.devices())} XLA devices; {h.uptime()}", flush=True)  # fmt: skip
     start, fdm = jc.start_state(1200)
     origin = (start["position/lat-geod-rad"], start["position/long-gc-rad"])
     gains = [s.grad_gain] if s.gradient_only else s.gains
     flights = {g: flight(s, g, start, fdm, origin) for g in gains}
-    n_max = max(s.sizes + s.high_gain_sizes + s.grad_sizes + [s.jsbsim_flights, s.compare])
+    n_max = max(s.sizes + s.high_gain_sizes + s.grad_sizes + s.vector_field_sizes
+                + [s.jsbsim_flights, s.compare])  # fmt: skip
     winds, sigma = wind_batch(s, n_max)
     print(f"wind: shear + von Kármán turbulence σ = {sigma:.2f} m/s, {s.modes} modes", flush=True)
     res = dict(sigma=sigma, throughput=[], paired={})
+    if s.vector_field_sizes and not s.gradient_only:
+        print(f"\n== Vector field, k = {gains[-1]:g}/s ==", flush=True)
+        res["vector_field"] = vector_field_cost(s, flights[gains[-1]], winds)
     if s.gradient_only:
         print(f"\n== Gradient w.r.t. every aero table value, k = {s.grad_gain:g}/s ==", flush=True)
         res["gradient"] = gradient(s, flights[s.grad_gain], winds)
@@ -476,6 +527,9 @@ def report(s, res) -> None:
         print(f"  [{'PASS' if ok else 'FAIL'}] k = {g:g}/s: jaxaero / JSBSim (120 Hz, all "
               f"cores, alternately) median {median:.2f}x over {len(ratios)} rounds "
               f"({', '.join(f'{x:.2f}' for x in ratios)}; target >= 100x)")  # fmt: skip
+    for r in res.get("vector_field", []):
+        print(f"  vector field N = {r['n']}: c172x {r['c172x']:.2f} µs per flight, "
+              f"{r['ratio']:.1f}x the hand-written F-16's {r['f16']:.2f} µs")  # fmt: skip
     gr = res.get("gradient")
     if gr:
         print(f"  gradient: {gr['parameters']} table values in {gr['leaves']} arrays, "
