@@ -420,17 +420,21 @@ def vector_field_cost(s, f: Flight, winds) -> list:
     for n in s.vector_field_sizes:
         w_c172x = h.take(winds, slice(0, n))
         w_f16 = sd.wind_batch(n, s.seed, s.modes)
+        # The states built beforehand: only the vector field is timed.
+        y_c172x = jax.jit(jax.vmap(f.start))(w_c172x)
+        y_f16 = jax.tree.map(lambda x, n=n: jnp.broadcast_to(x, (n, *jnp.shape(x))), f16.y0)
 
-        def c172x(w):
-            return f.model.vector_field(0.5, f.start(w), w, f.controls)
+        def c172x(y, w):
+            return f.model.vector_field(0.5, y, w, f.controls)
 
-        def f16_vf(w):
-            return f16.model.vector_field(0.5, f16.y0, w, f16.controls)
+        def f16_vf(y, w):
+            return f16.model.vector_field(0.5, y, w, f16.controls)
 
         row = dict(n=n)
-        for name, fn, w in (("c172x", c172x, w_c172x), ("f16", f16_vf, w_f16)):
-            compiled, _ = h.compile_timed(jax.jit(jax.vmap(fn)), w)
-            best = h.best_of(compiled, w, min_runs=20, max_runs=20, warmup=True)
+        cases = (("c172x", c172x, y_c172x, w_c172x), ("f16", f16_vf, y_f16, w_f16))
+        for name, fn, y, w in cases:
+            compiled, _ = h.compile_timed(jax.jit(jax.vmap(fn)), y, w)
+            best = h.best_of(compiled, y, w, min_runs=20, max_runs=20, warmup=True)
             row[name] = best.seconds / n * 1e6
         row["ratio"] = row["c172x"] / row["f16"]
         out.append(row)

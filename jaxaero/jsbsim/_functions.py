@@ -205,7 +205,7 @@ def _segment(grid: Array, key: Array):
     against 136 s, 0.38 s to run against 0.48 s). The values at ``i`` and ``i + 1`` are
     then gathered (`_take`): picking them with a mask over the whole table instead made
     the c172x's vector field 15x slower (N = 1 000 flights in one ``vmap``: 32 µs per
-    flight against 2.1 µs, ``/work``'s 2-core VM), every lookup touching every value."""
+    flight against 2.1 µs on a 2-core CPU), every lookup touching every value."""
     n = grid.shape[0]
     key = jnp.asarray(key)
     if n == 1:
